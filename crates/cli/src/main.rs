@@ -1,0 +1,31 @@
+//! `subdiff`: the Subgoal Diffuser's command line. Argument parsing and reporting only; the
+//! algorithms live in the library crates.
+
+mod demo;
+
+use clap::{Parser, Subcommand};
+
+/// The Subgoal Diffuser: coarse-to-fine subgoal chains guiding MPPI in MuJoCo.
+#[derive(Parser)]
+#[command(name = "subdiff", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Load the chain model, run a batch of rollouts and an episode, and report what happened.
+    Demo(demo::DemoArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Demo(args) => demo::run(&args),
+    };
+    if let Err(err) = result {
+        eprintln!("error: {err:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,111 @@
+//! The developer's runner. `cargo xtask help` lists the commands.
+//!
+//! xtask links no MuJoCo itself: each command that needs it runs `setup` first, then cargo,
+//! whose workspace configuration finds the library in `.mujoco/lib`.
+
+mod mujoco;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+
+const HELP: &str = "\
+cargo xtask <command> [args...]
+
+Commands:
+  setup             fetch MuJoCo 3.17.0 into .mujoco/lib (idempotent)
+  test [args]       setup, then `cargo test --workspace [args]`
+  bench [args]      setup, then the criterion benchmarks (`cargo bench [args]`) and the
+                    MuJoCo Python peer; prints the side-by-side table
+  <other> [args]    setup, then the `subdiff` binary (release build): demo, ...
+                    `cargo xtask -- --help` lists what it runs
+  help              this text
+
+Environment:
+  SUBDIFF_MUJOCO_DIR  use an existing MuJoCo 3.17.0 (a folder holding libmujoco.so.3.17.0)
+  PYTHON              the interpreter whose pip fetches the wheel (default: python3)
+";
+
+fn main() {
+    if let Err(err) = run() {
+        eprintln!("error: {err:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<()> {
+    let mut args = std::env::args().skip(1);
+    let command = args.next().unwrap_or_else(|| "help".into());
+    let rest: Vec<String> = args.collect();
+    let root = workspace_root();
+    match command.as_str() {
+        "help" | "-h" | "--help" => {
+            print!("{HELP}");
+            Ok(())
+        }
+        "setup" => mujoco::setup(&root),
+        "test" => {
+            mujoco::setup(&root)?;
+            cargo(&root, &["test", "--workspace"], &rest)
+        }
+        "bench" => {
+            mujoco::setup(&root)?;
+            cargo(&root, &["bench", "--package", "subdiff-benches"], &rest)?;
+            peer(&root)
+        }
+        _ => {
+            mujoco::setup(&root)?;
+            let mut cli_args = vec![command];
+            cli_args.extend(rest);
+            cargo(
+                &root,
+                &[
+                    "run",
+                    "--quiet",
+                    "--release",
+                    "--package",
+                    "subdiff-cli",
+                    "--",
+                ],
+                &cli_args,
+            )
+        }
+    }
+}
+
+/// Runs the MuJoCo Python peer of the rollout benchmark and prints the side-by-side table.
+fn peer(root: &Path) -> Result<()> {
+    let script = root.join("benches").join("peer").join("run.sh");
+    let status = Command::new("bash")
+        .arg(&script)
+        .current_dir(root)
+        .status()
+        .with_context(|| format!("cannot run {}", script.display()))?;
+    if !status.success() {
+        bail!("{} failed ({status})", script.display());
+    }
+    Ok(())
+}
+
+/// Runs `cargo <fixed> <extra>` in the workspace and fails when it fails.
+fn cargo(root: &Path, fixed: &[&str], extra: &[String]) -> Result<()> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(&cargo)
+        .args(fixed)
+        .args(extra)
+        .current_dir(root)
+        .status()
+        .with_context(|| format!("cannot run {cargo}"))?;
+    if !status.success() {
+        bail!("`cargo {}` failed ({status})", fixed.join(" "));
+    }
+    Ok(())
+}
+
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask lives one level below the workspace root")
+        .to_path_buf()
+}
