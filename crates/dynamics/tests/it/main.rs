@@ -1,0 +1,8 @@
+//! Integration tests of the dynamics crate, on real MuJoCo. One binary, one module per topic.
+
+mod common;
+mod divergence;
+mod loading;
+mod readout;
+mod rollout;
+mod state;
