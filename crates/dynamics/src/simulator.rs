@@ -71,4 +71,10 @@ impl Simulator {
     pub fn raw(&self) -> &MjData<std::sync::Arc<mujoco_rs::prelude::MjModel>> {
         &self.data
     }
+
+    /// The underlying MuJoCo data, mutable (escape hatch: what it changes bypasses the control
+    /// clamp and the divergence checks).
+    pub fn raw_mut(&mut self) -> &mut MjData<std::sync::Arc<mujoco_rs::prelude::MjModel>> {
+        &mut self.data
+    }
 }
