@@ -39,22 +39,24 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let mut sim = Simulator::new(&model)?;
     let start = sim.observe();
     let steps = 100;
+    let middle = model.num_keypoints() / 2;
+    let (mut gripper_reach, mut middle_reach) = (0.0_f64, 0.0_f64);
     for t in 0..steps {
         let angle = std::f64::consts::TAU * t as f64 / steps as f64;
         let speed = std::f64::consts::TAU * 0.05 / steps as f64;
         sim.step([-speed * angle.sin(), speed * angle.cos(), 0.0])
             .with_context(|| format!("episode step {t}"))?;
+        let now = sim.observe();
+        gripper_reach = gripper_reach.max(distance(&start.gripper, &now.gripper));
+        middle_reach = middle_reach.max(distance(&start.keypoints[middle], &now.keypoints[middle]));
     }
     let end = sim.observe();
     println!(
-        "episode: {steps} control steps ({:.2} s simulated); gripper moved {:.1} cm, keypoint k{} moved {:.1} cm",
+        "episode: {steps} control steps ({:.2} s simulated); the gripper strayed up to {:.1} cm \
+         from its start, keypoint k{middle} up to {:.1} cm",
         sim.time(),
-        distance(&start.gripper, &end.gripper) * 100.0,
-        model.num_keypoints() / 2,
-        distance(
-            &start.keypoints[model.num_keypoints() / 2],
-            &end.keypoints[model.num_keypoints() / 2]
-        ) * 100.0,
+        gripper_reach * 100.0,
+        middle_reach * 100.0,
     );
 
     // A batch: N rollouts from the episode's end, each pushing the gripper 1 cm per step along
