@@ -32,6 +32,7 @@ mod error;
 mod model;
 mod observation;
 mod rollout;
+mod scene;
 mod simulator;
 mod state;
 

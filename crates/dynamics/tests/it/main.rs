@@ -5,4 +5,5 @@ mod divergence;
 mod loading;
 mod readout;
 mod rollout;
+mod scene;
 mod state;
