@@ -10,14 +10,14 @@
 //! side-by-side table (`cargo xtask bench` runs both).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use subdiff_benches::{chain_model_path, fan_controls};
+use subdiff_benches::{asset, fan_controls};
 use subdiff_dynamics::{ControlConfig, Model, RolloutPool, Rollouts, Simulator};
 
 const SAMPLES: usize = 80;
 const HORIZON: usize = 10;
 
 fn rollouts(c: &mut Criterion) {
-    let model = Model::from_xml_path(chain_model_path(), ControlConfig::default()).unwrap();
+    let model = Model::from_xml_path(asset("models/chain.xml"), ControlConfig::default()).unwrap();
     let substeps = model.control().substeps;
     let controls = fan_controls(SAMPLES, HORIZON);
     let mut sim = Simulator::new(&model).unwrap();

@@ -54,14 +54,19 @@ def time_rollout(model, threads, repeats):
     return SAMPLES * nstep / statistics.median(seconds)
 
 
-def criterion_rate(directory, bench):
-    path = os.path.join(directory, "chain_rollout", bench, "new", "estimates.json")
+def criterion_seconds(directory, bench):
+    """The median time of a criterion benchmark of this run, or None if it did not run."""
+    path = os.path.join(directory, *bench.split("/"), "new", "estimates.json")
     try:
         with open(path) as f:
-            median_ns = json.load(f)["median"]["point_estimate"]
+            return json.load(f)["median"]["point_estimate"] * 1e-9
     except FileNotFoundError:
         return None
-    return SAMPLES * HORIZON * SUBSTEPS / (median_ns * 1e-9)
+
+
+def criterion_rate(directory, bench):
+    seconds = criterion_seconds(directory, "chain_rollout/" + bench)
+    return None if seconds is None else SAMPLES * HORIZON * SUBSTEPS / seconds
 
 
 def main():
@@ -90,6 +95,20 @@ def main():
             continue
         print(f"| (b) RolloutPool vs (a) x threads | {t} | {fmt(pool[t])} | {pool[t] / (raw * t):.3f} | >= 0.9 |")
         print(f"| (b) RolloutPool vs (c) | {t} | {fmt(pool[t])} | {pool[t] / peer[t]:.3f} | >= 1.0 |")
+
+    overhead = criterion_seconds(args.criterion, "mppi_iteration/overhead")
+    if overhead is not None:
+        print("\nMPPI iteration (K = 80, H = 10, du = 3): overhead against the rollouts of the same batch")
+        print("| measurement | threads | time | overhead / rollout | target |")
+        print("|---|---|---|---|---|")
+        print(f"| MPPI overhead (noise, goal-set cost over 17 subgoals + SDF, weights, update) | 1 | {overhead * 1e3:.3f} ms | | |")
+        for t in (1, 2):
+            rollout_s = criterion_seconds(args.criterion, f"chain_rollout/rollout_pool/{t}")
+            full = criterion_seconds(args.criterion, f"mppi_iteration/rollout_pool/{t}")
+            if rollout_s is not None:
+                print(f"| RolloutPool batch | {t} | {rollout_s * 1e3:.1f} ms | {overhead / rollout_s:.4f} | <= 0.05 |")
+            if full is not None:
+                print(f"| full MPPI iteration with the pool | {t} | {full * 1e3:.1f} ms | | |")
 
 
 if __name__ == "__main__":

@@ -3,12 +3,10 @@
 
 use std::path::PathBuf;
 
-/// The benchmark model: the 10-link chain of `assets/models/chain.xml`.
-pub fn chain_model_path() -> PathBuf {
-    PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../assets/models/chain.xml"
-    ))
+/// The path of `assets/<relative>`, for example `asset("models/chain.xml")`, the benchmark
+/// model (the 10-link chain).
+pub fn asset(relative: &str) -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets")).join(relative)
 }
 
 /// Control sequences `[N,H,3]`: rollout i moves the gripper 1 cm per step along the horizontal

@@ -7,33 +7,9 @@
 //! - [`GoalSetCost`] with [`GoalSetConfig`]: the paper's cost over a [`SubgoalChain`] and any
 //!   signed distance ([`subdiff_sdf::SignedDistance`]: a closure or an sdf scene).
 //!
-//! Steering a 1-D point to 1.0 (state: position; control: velocity step):
+//! Steering a 2-D point mass around an obstacle (`examples/point_mass.rs`):
 //!
-//! ```
-//! use subdiff_mppi::{Mppi, MppiConfig, Stepwise};
-//!
-//! let config = MppiConfig {
-//!     noise_sigma: vec![1e-4],
-//!     u_min: vec![-0.2],
-//!     u_max: vec![0.2],
-//!     u_init: vec![0.0],
-//!     temperature: 1e-3,
-//!     ..MppiConfig::default()
-//! };
-//! let mut mppi = Mppi::new(config)?;
-//! let mut problem = Stepwise {
-//!     dynamics: |x: &f64, u: &[f64]| x + u[0],
-//!     running_cost: |x: &f64, _u: &[f64]| (x - 1.0).powi(2),
-//!     terminal_cost: |_x: &f64| 0.0,
-//! };
-//! let mut x = 0.0;
-//! for _ in 0..30 {
-//!     let command = mppi.command(&x, &mut problem)?;
-//!     x += command.actions[0];
-//! }
-//! assert!((x - 1.0).abs() < 0.02, "ended at {x}");
-//! # Ok::<(), subdiff_mppi::MppiError>(())
-//! ```
+#![doc = concat!("```\n", include_str!("../examples/point_mass.rs"), "```")]
 #![warn(missing_docs)]
 
 mod chain;

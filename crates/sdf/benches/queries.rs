@@ -1,39 +1,18 @@
 //! Signed-distance queries per second: the exact scene against its voxel grid.
 //!
-//! The scene is the notebook task's kind: a floor, a table (box) and four box obstacles plus a
-//! capsule and a cylinder; 10,000 query points spread over the workspace.
+//! The scene is `assets/scenes/bench_obstacles.toml` (a floor, five boxes, a capsule and a
+//! cylinder); 10,000 query points spread over the workspace.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
-use subdiff_sdf::{GridSpec, Pose, Scene, Shape, SignedDistance, VoxelGrid};
+use subdiff_sdf::{GridSpec, Scene, SignedDistance, VoxelGrid};
 
 fn scene() -> Scene {
-    let boxed = |position, half_extents| Shape::Box {
-        pose: Pose::at(position),
-        half_extents,
-    };
-    Scene::new(vec![
-        Shape::Plane {
-            normal: [0.0, 0.0, 1.0],
-            offset: 0.0,
-        },
-        boxed([0.6, 0.0, 0.2], [0.3, 0.4, 0.2]),
-        boxed([0.2, 0.3, 0.3], [0.05, 0.05, 0.3]),
-        boxed([0.2, -0.3, 0.3], [0.05, 0.05, 0.3]),
-        boxed([0.4, 0.5, 0.5], [0.1, 0.02, 0.1]),
-        boxed([0.4, -0.5, 0.5], [0.1, 0.02, 0.1]),
-        Shape::Capsule {
-            pose: Pose::at([0.0, 0.0, 0.6]),
-            radius: 0.03,
-            half_length: 0.1,
-        },
-        Shape::Cylinder {
-            pose: Pose::at([0.8, 0.3, 0.5]),
-            radius: 0.04,
-            half_height: 0.1,
-        },
-    ])
-    .unwrap()
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../assets/scenes/bench_obstacles.toml"
+    );
+    Scene::from_toml_file(path).unwrap()
 }
 
 fn queries(c: &mut Criterion) {

@@ -109,44 +109,76 @@ impl VoxelGrid {
 
     /// The distance and gradient by trilinear interpolation at `point`.
     pub fn distance_and_gradient(&self, point: [f64; 3]) -> (f64, [f64; 3]) {
-        let mut base = [0; 3];
-        let mut t = [0.0; 3];
-        let mut outside = [0.0; 3];
-        for axis in 0..3 {
-            let cells = (self.dims[axis] - 1) as f64;
-            let x = (point[axis] - self.min[axis]) / self.resolution;
-            let clamped = x.clamp(0.0, cells);
-            outside[axis] = (x - clamped) * self.resolution;
-            let cell = clamped.floor().min(cells - 1.0).max(0.0);
-            base[axis] = cell as usize;
-            t[axis] = clamped - cell;
-        }
+        let cell = self.locate(point);
         let mut value = 0.0;
         let mut gradient = [0.0; 3];
-        for corner in 0..8 {
-            let offset = [corner >> 2 & 1, corner >> 1 & 1, corner & 1];
-            let v = self.value(std::array::from_fn(|a| base[a] + offset[a]));
-            let w: [f64; 3] =
-                std::array::from_fn(|a| if offset[a] == 1 { t[a] } else { 1.0 - t[a] });
+        for (corner, v, w) in self.corners(&cell) {
             value += v * w[0] * w[1] * w[2];
-            for axis in 0..3 {
-                let sign = if offset[axis] == 1 { 1.0 } else { -1.0 };
+            for (axis, g) in gradient.iter_mut().enumerate() {
+                let sign = if corner[axis] == 1 { 1.0 } else { -1.0 };
                 let others: f64 = (0..3).filter(|&b| b != axis).map(|b| w[b]).product();
-                gradient[axis] += sign * v * others / self.resolution;
+                *g += sign * v * others / self.resolution;
             }
         }
-        let gap = crate::pose::norm(outside);
+        let gap = crate::pose::norm(cell.outside);
         if gap > 0.0 {
             // Beyond the grid: grow with the distance to it, along the way out.
-            return (value + gap, outside.map(|o| o / gap));
+            return (value + gap, cell.outside.map(|o| o / gap));
         }
         (value, gradient)
     }
+
+    /// The cell holding `point` (clamped into the grid) and the offset from the grid to it.
+    fn locate(&self, point: [f64; 3]) -> Cell {
+        let axes: [(usize, f64, f64); 3] = std::array::from_fn(|axis| {
+            let cells = (self.dims[axis] - 1) as f64;
+            let x = (point[axis] - self.min[axis]) / self.resolution;
+            let clamped = x.clamp(0.0, cells);
+            let lower = clamped.floor().min(cells - 1.0).max(0.0);
+            (
+                lower as usize,
+                clamped - lower,
+                (x - clamped) * self.resolution,
+            )
+        });
+        Cell {
+            base: axes.map(|a| a.0),
+            fraction: axes.map(|a| a.1),
+            outside: axes.map(|a| a.2),
+        }
+    }
+
+    /// The 8 corners of `cell`: offset (0 or 1 per axis), node value, per-axis weights.
+    fn corners<'a>(
+        &'a self,
+        cell: &'a Cell,
+    ) -> impl Iterator<Item = ([usize; 3], f64, [f64; 3])> + 'a {
+        (0..8).map(move |corner| {
+            let offset = [corner >> 2 & 1, corner >> 1 & 1, corner & 1];
+            let value = self.value(std::array::from_fn(|a| cell.base[a] + offset[a]));
+            let t = cell.fraction;
+            let weights = std::array::from_fn(|a| if offset[a] == 1 { t[a] } else { 1.0 - t[a] });
+            (offset, value, weights)
+        })
+    }
+}
+
+/// Where a query falls: the lower node of its cell, the fractions within it, and the offset
+/// from the nearest point of the grid (zero inside).
+struct Cell {
+    base: [usize; 3],
+    fraction: [f64; 3],
+    outside: [f64; 3],
 }
 
 impl SignedDistance for VoxelGrid {
     fn distance(&self, point: [f64; 3]) -> f64 {
-        self.distance_and_gradient(point).0
+        let cell = self.locate(point);
+        let value: f64 = self
+            .corners(&cell)
+            .map(|(_, v, w)| v * w[0] * w[1] * w[2])
+            .sum();
+        value + crate::pose::norm(cell.outside)
     }
 
     fn gradient(&self, point: [f64; 3]) -> [f64; 3] {
