@@ -16,7 +16,7 @@ cargo xtask <command> [args...]
 Commands:
   setup             fetch MuJoCo 3.17.0 into .mujoco/lib (idempotent)
   test [args]       setup, then `cargo test --workspace [args]`
-  bench [args]      setup, then the criterion benchmarks (`cargo bench [args]`) and the
+  bench [args]      setup, then every criterion benchmark (`cargo bench --workspace [args]`), the
                     MuJoCo Python peer; prints the side-by-side table
   <other> [args]    setup, then the `subdiff` binary (release build): demo, ...
                     `cargo xtask -- --help` lists what it runs
@@ -51,7 +51,7 @@ fn run() -> Result<()> {
         }
         "bench" => {
             mujoco::setup(&root)?;
-            cargo(&root, &["bench", "--package", "subdiff-benches"], &rest)?;
+            cargo(&root, &["bench", "--workspace"], &rest)?;
             peer(&root)
         }
         _ => {
