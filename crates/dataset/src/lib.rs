@@ -1,4 +1,51 @@
-//! The offline dataset's file format (safetensors): schema, writer, reader and validation.
+//! The offline dataset of the Subgoal Diffuser (the paper's Implementation section): N
+//! trajectories of T control steps collected by a random policy, in one safetensors file.
+//! No simulator and no network: the collector writes through it, the trainers read through it.
 //!
-//! This crate is a placeholder in the workspace's crate graph; a later issue fills it.
+//! | tensor | dtype | shape | meaning |
+//! |---|---|---|---|
+//! | `keypoints` | f32 | `[N, T+1, K, 3]` | object keypoints of states 0…T, metres |
+//! | `gripper` | f32 | `[N, T+1, 3]` | gripper positions of states 0…T, metres |
+//! | `actions` | f32 | `[N, T, 3]` | gripper displacements, metres; action t takes state t to t+1 |
+//! | `obstacles` | f32 | `[N, B, 11]` | per obstacle: kind, position (3), quaternion (4), sizes (3); zero rows beyond `obstacle_count` (see [`obstacle`]) |
+//! | `obstacle_count` | i64 | `[N]` | obstacles in each trajectory |
+//! | `trajectory_id` | i64 | `[N]` | index in the whole collection run, ascending |
+//!
+//! The header metadata holds `format` (`subdiff-dataset`), `format_version` (1), `task`,
+//! `timestep`, `substeps`, `seed` and `keypoint_names` (comma-separated, K of them). Python
+//! reads it with `safetensors.numpy.load_file` and `safe_open(...).metadata()`.
+//!
+//! ```
+//! use subdiff_dataset::{Dataset, DatasetMeta, Trajectory};
+//!
+//! let meta = DatasetMeta {
+//!     task: "rope".into(),
+//!     timestep: 0.002,
+//!     substeps: 10,
+//!     seed: 7,
+//!     keypoint_names: vec!["k0".into(), "k1".into()],
+//! };
+//! let mut dataset = Dataset::new(meta, 2, 0)?; // T = 2 steps, no obstacles
+//! dataset.push(&Trajectory {
+//!     id: 0,
+//!     keypoints: vec![0.0; 3 * 2 * 3],
+//!     gripper: vec![0.0, 0.0, 0.1, 0.01, 0.0, 0.1, 0.02, 0.0, 0.1],
+//!     actions: vec![0.01, 0.0, 0.0, 0.01, 0.0, 0.0],
+//!     obstacles: vec![],
+//! })?;
+//! let path = std::env::temp_dir().join("subdiff-dataset-doctest.safetensors");
+//! dataset.write(&path)?;
+//! assert_eq!(Dataset::read(&path)?, dataset);
+//! # std::fs::remove_file(&path).ok();
+//! # Ok::<(), subdiff_dataset::DatasetError>(())
+//! ```
 #![warn(missing_docs)]
+
+mod dataset;
+mod error;
+mod meta;
+pub mod obstacle;
+
+pub use dataset::{Dataset, Trajectory};
+pub use error::{DatasetError, Result};
+pub use meta::{DatasetMeta, FORMAT, FORMAT_VERSION};

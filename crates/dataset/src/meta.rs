@@ -1,0 +1,106 @@
+//! `DatasetMeta`: what a dataset was collected with, stored in the safetensors header.
+
+use std::collections::HashMap;
+
+/// The `format` value of every dataset file.
+pub const FORMAT: &str = "subdiff-dataset";
+/// The format version this build writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// How a dataset was collected.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DatasetMeta {
+    /// The task's name (`rope`, `notebook`).
+    pub task: String,
+    /// The physics timestep, seconds.
+    pub timestep: f64,
+    /// Physics steps per control step.
+    pub substeps: usize,
+    /// The collection seed; trajectory i derives its own stream from (seed, i).
+    pub seed: u64,
+    /// The keypoint site names, in keypoint order (K of them).
+    pub keypoint_names: Vec<String>,
+}
+
+impl DatasetMeta {
+    /// The header entries.
+    pub(crate) fn to_header(&self) -> HashMap<String, String> {
+        HashMap::from([
+            ("format".into(), FORMAT.into()),
+            ("format_version".into(), FORMAT_VERSION.to_string()),
+            ("task".into(), self.task.clone()),
+            ("timestep".into(), self.timestep.to_string()),
+            ("substeps".into(), self.substeps.to_string()),
+            ("seed".into(), self.seed.to_string()),
+            ("keypoint_names".into(), self.keypoint_names.join(",")),
+        ])
+    }
+
+    /// Parses and checks the header entries; the error says what is missing or wrong.
+    pub(crate) fn from_header(header: &HashMap<String, String>) -> Result<Self, String> {
+        let get = |key: &str| {
+            header
+                .get(key)
+                .ok_or_else(|| format!("the header has no `{key}`"))
+        };
+        let parse = |key: &str| -> Result<f64, String> {
+            get(key)?
+                .parse()
+                .map_err(|_| format!("header `{key}` is not a number: {:?}", header[key]))
+        };
+        if get("format")? != FORMAT {
+            return Err(format!(
+                "not a {FORMAT} file (format = {:?})",
+                header["format"]
+            ));
+        }
+        let version = get("format_version")?;
+        if version != &FORMAT_VERSION.to_string() {
+            return Err(format!(
+                "format version {version}; this build reads version {FORMAT_VERSION}"
+            ));
+        }
+        let whole = |key: &str| -> Result<u64, String> {
+            get(key)?
+                .parse()
+                .map_err(|_| format!("header `{key}` is not a whole number: {:?}", header[key]))
+        };
+        let meta = Self {
+            task: get("task")?.clone(),
+            timestep: parse("timestep")?,
+            substeps: whole("substeps")? as usize,
+            seed: whole("seed")?,
+            keypoint_names: get("keypoint_names")?
+                .split(',')
+                .map(str::to_string)
+                .collect(),
+        };
+        meta.validate()?;
+        Ok(meta)
+    }
+
+    /// Checks the fields.
+    pub(crate) fn validate(&self) -> Result<(), String> {
+        if self.task.is_empty() {
+            return Err("the task name is empty".into());
+        }
+        if !(self.timestep.is_finite() && self.timestep > 0.0) || self.substeps == 0 {
+            return Err(format!(
+                "timestep {} and substeps {} must be positive",
+                self.timestep, self.substeps
+            ));
+        }
+        if self.keypoint_names.is_empty()
+            || self
+                .keypoint_names
+                .iter()
+                .any(|n| n.is_empty() || n.contains(','))
+        {
+            return Err(format!(
+                "keypoint names must be non-empty and free of commas: {:?}",
+                self.keypoint_names
+            ));
+        }
+        Ok(())
+    }
+}
