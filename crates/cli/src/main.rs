@@ -2,6 +2,9 @@
 //! algorithms live in the library crates.
 
 mod demo;
+mod eval;
+mod report;
+mod testset;
 
 use clap::{Parser, Subcommand};
 
@@ -17,12 +20,18 @@ struct Cli {
 enum Command {
     /// Load the chain model, run a batch of rollouts and an episode, and report what happened.
     Demo(demo::DemoArgs),
+    /// Run a method on a task's test pairs and report the paper's metric.
+    Eval(eval::EvalArgs),
+    /// Regenerate a task's test pairs by simulation.
+    Testset(testset::TestSetArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Demo(args) => demo::run(&args),
+        Command::Eval(args) => eval::run(&args),
+        Command::Testset(args) => testset::run(&args),
     };
     if let Err(err) = result {
         eprintln!("error: {err:#}");

@@ -1,6 +1,6 @@
 //! The Subgoal Diffuser system: subgoal generation, the MPC loop, the MPPI-alone planner and
-//! the baselines. So far: [`GoalSetRollouts`], MPPI's batched cost over MuJoCo rollouts and
-//! the paper's goal-set cost.
+//! the baselines, each a [`subdiff_tasks::Planner`]. So far: [`MppiPlanner`] (MPPI alone) and
+//! [`GoalSetRollouts`], MPPI's batched cost over MuJoCo rollouts and the paper's goal-set cost.
 //!
 //! ```
 //! use subdiff_dynamics::{ControlConfig, Model, RolloutPool, Simulator};
@@ -30,6 +30,8 @@
 //! ```
 #![warn(missing_docs)]
 
+mod mppi_planner;
 mod rollout_cost;
 
+pub use mppi_planner::MppiPlanner;
 pub use rollout_cost::GoalSetRollouts;

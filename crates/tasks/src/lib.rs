@@ -1,4 +1,20 @@
-//! The rope and notebook tasks: models, start/goal test sets, the metric, the random policy and the episode runner.
-//!
-//! This crate is a placeholder in the workspace's crate graph; a later issue fills it.
+//! The manipulation tasks of the Subgoal Diffuser's experiments (rope, notebook): models,
+//! start/goal test sets, the metric, the [`Planner`] trait and the episode runner.
 #![warn(missing_docs)]
+
+mod error;
+pub mod metric;
+mod planner;
+mod rope;
+mod runner;
+mod script;
+mod task;
+mod testset;
+
+pub use error::{Result, TaskError};
+pub use planner::{PlanStep, Planner};
+pub use rope::{ROPE_LENGTH, RopeTask};
+pub use runner::{EpisodeRecord, run_episode};
+pub use script::Script;
+pub use task::{Aabb, Episode, Task, assets_dir, task_by_name};
+pub use testset::{TestPair, TestSet};

@@ -1,0 +1,172 @@
+//! Evaluation outputs: `results.json` (per pair and summary), `distances.csv` (distance
+//! against step, one column per pair) and `plot.svg` (those curves, and the final keypoints
+//! against the goal seen from above).
+
+use std::path::Path;
+
+use anyhow::Result;
+use plotters::prelude::*;
+use serde::Serialize;
+use subdiff_tasks::EpisodeRecord;
+use subdiff_tasks::metric::mean_std;
+
+#[derive(Serialize)]
+struct PairResult<'a> {
+    name: &'a str,
+    min_distance_cm: f64,
+    final_distance_cm: f64,
+    planning_seconds: f64,
+    final_keypoints: &'a [f64],
+    goal: &'a [f64],
+}
+
+#[derive(Serialize)]
+struct Results<'a> {
+    task: &'a str,
+    method: &'a str,
+    mean_cm: f64,
+    std_cm: f64,
+    pairs: Vec<PairResult<'a>>,
+}
+
+/// Writes the three files into `out` (created if needed), each atomically.
+pub fn write(out: &Path, task: &str, method: &str, records: &[EpisodeRecord]) -> Result<()> {
+    std::fs::create_dir_all(out)?;
+    let scores: Vec<f64> = records.iter().map(EpisodeRecord::min_distance_cm).collect();
+    let (mean_cm, std_cm) = mean_std(&scores);
+    let pairs = records
+        .iter()
+        .map(|r| PairResult {
+            name: &r.name,
+            min_distance_cm: r.min_distance_cm(),
+            final_distance_cm: *r.distances_cm.last().unwrap_or(&f64::NAN),
+            planning_seconds: r.planning_time.as_secs_f64(),
+            final_keypoints: &r.final_keypoints,
+            goal: &r.goal,
+        })
+        .collect();
+    let results = Results {
+        task,
+        method,
+        mean_cm,
+        std_cm,
+        pairs,
+    };
+    atomic_write(
+        &out.join("results.json"),
+        serde_json::to_string_pretty(&results)?.as_bytes(),
+    )?;
+
+    let mut csv = String::from("step");
+    for r in records {
+        csv += &format!(",{}", r.name);
+    }
+    csv.push('\n');
+    let steps = records
+        .iter()
+        .map(|r| r.distances_cm.len())
+        .max()
+        .unwrap_or(0);
+    for t in 0..steps {
+        csv += &t.to_string();
+        for r in records {
+            csv += &r
+                .distances_cm
+                .get(t)
+                .map_or(String::new(), |d| format!(",{d:.4}"));
+        }
+        csv.push('\n');
+    }
+    atomic_write(&out.join("distances.csv"), csv.as_bytes())?;
+
+    let mut svg = String::new();
+    plot(&mut svg, task, method, records)?;
+    atomic_write(&out.join("plot.svg"), svg.as_bytes())
+}
+
+fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
+    let partial = path.with_extension("partial");
+    std::fs::write(&partial, bytes)?;
+    std::fs::rename(&partial, path)?;
+    Ok(())
+}
+
+/// Distance against step for every pair (left), and for each pair its final keypoints
+/// (solid) against its goal (dashed) seen from above (right, one panel per pair).
+fn plot(svg: &mut String, task: &str, method: &str, records: &[EpisodeRecord]) -> Result<()> {
+    let columns = records.len().div_ceil(2).max(1);
+    let root = SVGBackend::with_string(svg, (400 + 220 * columns as u32, 440)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (left, right) = root.split_horizontally(400);
+    let max_steps = records
+        .iter()
+        .map(|r| r.distances_cm.len())
+        .max()
+        .unwrap_or(1);
+    let max_distance = records
+        .iter()
+        .flat_map(|r| r.distances_cm.iter().copied())
+        .fold(1.0, f64::max);
+    let mut chart = ChartBuilder::on(&left)
+        .caption(
+            format!("{method} on {task}: distance to goal"),
+            ("sans-serif", 16),
+        )
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(0..max_steps, 0.0..max_distance * 1.05)?;
+    chart
+        .configure_mesh()
+        .x_desc("control step")
+        .y_desc("cm")
+        .draw()?;
+    for (i, r) in records.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(
+                r.distances_cm.iter().copied().enumerate(),
+                color.stroke_width(2),
+            ))?
+            .label(r.name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], color));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+
+    let panels = right.split_evenly((2, columns));
+    for (panel, r) in panels.iter().zip(records) {
+        let xy = |v: &[f64]| v.chunks_exact(3).map(|k| (k[0], k[1])).collect::<Vec<_>>();
+        let (goal, last) = (xy(&r.goal), xy(&r.final_keypoints));
+        let all = goal.iter().chain(&last);
+        let (mut lo, mut hi) = (
+            (f64::INFINITY, f64::INFINITY),
+            (f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
+        for &(x, y) in all {
+            lo = (lo.0.min(x), lo.1.min(y));
+            hi = (hi.0.max(x), hi.1.max(y));
+        }
+        let half = ((hi.0 - lo.0).max(hi.1 - lo.1) / 2.0 + 0.03).max(0.05);
+        let centre = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
+        let mut top = ChartBuilder::on(panel)
+            .caption(
+                format!("{} ({:.1} cm)", r.name, r.min_distance_cm()),
+                ("sans-serif", 13),
+            )
+            .margin(6)
+            .build_cartesian_2d(
+                centre.0 - half..centre.0 + half,
+                centre.1 - half..centre.1 + half,
+            )?;
+        top.draw_series(LineSeries::new(goal.clone(), RED.stroke_width(1)))?;
+        top.draw_series(goal.iter().map(|&p| Circle::new(p, 2, RED.filled())))?;
+        top.draw_series(LineSeries::new(last.clone(), BLUE.stroke_width(2)))?;
+        top.draw_series(last.iter().map(|&p| Circle::new(p, 2, BLUE.filled())))?;
+    }
+    root.present()?;
+    Ok(())
+}

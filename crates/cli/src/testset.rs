@@ -1,0 +1,46 @@
+//! `subdiff testset`: (re)generates a task's test pairs by simulation.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use subdiff_tasks::{TestSet, metric::distance_cm, task_by_name};
+
+/// Options of `subdiff testset`.
+#[derive(clap::Args)]
+pub struct TestSetArgs {
+    /// The task.
+    #[arg(long)]
+    task: String,
+    /// Where to write (default: assets/testsets/<task>.toml).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// Generates and writes the test set, printing each pair's start-to-goal distance.
+pub fn run(args: &TestSetArgs) -> Result<()> {
+    let task = task_by_name(&args.task)?;
+    let pairs = task.generate_pairs()?;
+    for pair in &pairs {
+        let episode = task.episode(pair)?;
+        let mut sim = subdiff_dynamics::Simulator::new(task.model())?;
+        sim.restore(&episode.start)?;
+        let start = sim.observe().stacked_keypoints();
+        let steps = pair
+            .goal_script
+            .controls(sim.observe().gripper, task.model().control().max_delta)
+            .len();
+        println!(
+            "{:>16}: start {:5.1} cm from the goal; the script reaches it in {steps} steps",
+            pair.name,
+            distance_cm(&start, &pair.goal)
+        );
+    }
+    let path = args.out.clone().unwrap_or_else(|| task.test_set_path());
+    TestSet {
+        task: task.name().to_string(),
+        pairs,
+    }
+    .write(&path)?;
+    println!("wrote {}", path.display());
+    Ok(())
+}

@@ -1,0 +1,207 @@
+//! The rope task (`assets/models/rope.xml`): a 10-link rope on a table, one end tied to the
+//! world at the origin, the other held by the gripper; reshape it into a goal shape within
+//! 200 control steps.
+//!
+//! Control: 5 physics steps of 4 ms per 20 ms control step, |u| ≤ 2 cm. The gripper's
+//! workspace is the box x ∈ [−0.45, 0.5], y ∈ [−0.45, 0.45], z ∈ [0.01, 0.1] m, within the
+//! rope's reach (0.5 m) of the anchor.
+//!
+//! The test pairs come from authored gripper paths (a loop, an S, a hook, …) jittered by each
+//! pair's seed and played in the simulator: the goal is wherever the rope comes to rest.
+
+use subdiff_dynamics::{ControlConfig, Model, PhysicsState, Simulator};
+use subdiff_sdf::Scene;
+
+use crate::error::Result;
+use crate::script::Script;
+use crate::task::{Aabb, Task, assets_dir};
+use crate::testset::TestPair;
+
+/// The rope's length, metres: no gripper target lies farther than this from the anchor.
+pub const ROPE_LENGTH: f64 = 0.5;
+/// Height of the gripper (and of the rope's axis) above the table, metres.
+const HEIGHT: f64 = 0.01;
+
+/// The rope task.
+pub struct RopeTask {
+    model: Model,
+}
+
+impl RopeTask {
+    /// Loads `assets/models/rope.xml`.
+    pub fn new() -> Result<Self> {
+        let control = ControlConfig {
+            substeps: 5,
+            max_delta: 0.02,
+        };
+        let model = Model::from_xml_path(assets_dir().join("models/rope.xml"), control)?;
+        Ok(Self { model })
+    }
+}
+
+impl Task for RopeTask {
+    fn name(&self) -> &'static str {
+        "rope"
+    }
+
+    fn model(&self) -> &Model {
+        &self.model
+    }
+
+    fn episode_limit(&self) -> usize {
+        200
+    }
+
+    fn workspace(&self) -> Aabb {
+        Aabb {
+            min: [-0.45, -0.45, HEIGHT],
+            max: [ROPE_LENGTH, 0.45, 0.1],
+        }
+    }
+
+    fn scene(&self, _seed: u64) -> Result<Scene> {
+        Ok(self.model.static_scene()?)
+    }
+
+    fn reset(&self, _seed: u64) -> Result<(PhysicsState, Scene)> {
+        Ok((Simulator::new(&self.model)?.state(), self.scene(0)?))
+    }
+
+    /// The ten pairs, from their authored paths and seeds.
+    fn generate_pairs(&self) -> Result<Vec<TestPair>> {
+        DESIGNS
+            .iter()
+            .enumerate()
+            .map(|(i, design)| {
+                let seed = 1000 + i as u64;
+                let start = script(design.start, seed, 15);
+                let goal_script = script(design.goal, seed.wrapping_mul(7919), 20);
+                let mut sim = Simulator::new(&self.model)?;
+                start.play(design.name, &mut sim, usize::MAX)?;
+                goal_script.play(design.name, &mut sim, self.episode_limit())?;
+                Ok(TestPair {
+                    name: design.name.to_string(),
+                    seed,
+                    start,
+                    goal_script,
+                    goal: sim.observe().stacked_keypoints(),
+                })
+            })
+            .collect()
+    }
+}
+
+/// An authored pair: gripper paths (x, y on the table) to the start and to the goal.
+struct Design {
+    name: &'static str,
+    start: &'static [[f64; 2]],
+    goal: &'static [[f64; 2]],
+}
+
+const DESIGNS: [Design; 10] = [
+    Design {
+        name: "circle",
+        start: &[],
+        goal: &[
+            [0.3, 0.2],
+            [0.12, 0.24],
+            [0.0, 0.16],
+            [-0.04, 0.06],
+            [0.0, -0.03],
+            [0.07, -0.05],
+        ],
+    },
+    Design {
+        name: "s-shape",
+        start: &[],
+        goal: &[
+            [0.08, 0.02],
+            [0.16, 0.08],
+            [0.1, 0.16],
+            [0.0, 0.19],
+            [-0.05, 0.26],
+            [0.0, 0.33],
+            [0.1, 0.35],
+        ],
+    },
+    Design {
+        name: "hairpin",
+        start: &[],
+        goal: &[[0.35, 0.12], [0.1, 0.1], [-0.05, 0.08]],
+    },
+    Design {
+        name: "hook",
+        start: &[],
+        goal: &[[0.35, 0.0], [0.3, 0.25], [0.15, 0.3], [0.08, 0.2]],
+    },
+    Design {
+        name: "zigzag",
+        start: &[],
+        goal: &[[0.2, 0.15], [0.3, -0.05], [0.2, -0.15], [0.35, -0.25]],
+    },
+    Design {
+        name: "circle-from-arc",
+        start: &[[0.3, -0.35]],
+        goal: &[
+            [0.0, -0.3],
+            [-0.15, -0.15],
+            [-0.1, 0.05],
+            [0.05, 0.06],
+            [0.08, -0.02],
+        ],
+    },
+    Design {
+        name: "fold-south",
+        start: &[[-0.35, 0.3]],
+        goal: &[
+            [-0.05, 0.03],
+            [-0.14, -0.04],
+            [-0.1, -0.13],
+            [0.0, -0.17],
+            [0.05, -0.25],
+            [0.0, -0.32],
+            [-0.1, -0.35],
+        ],
+    },
+    Design {
+        name: "swing-over",
+        start: &[[0.35, 0.35]],
+        goal: &[[-0.15, 0.4], [-0.4, 0.15], [-0.45, -0.1]],
+    },
+    Design {
+        name: "spiral",
+        start: &[[0.4, -0.25]],
+        goal: &[
+            [0.2, -0.3],
+            [-0.05, -0.2],
+            [-0.1, 0.05],
+            [0.05, 0.15],
+            [0.15, 0.05],
+            [0.1, -0.05],
+        ],
+    },
+    Design {
+        name: "u-turn",
+        start: &[[0.0, 0.45]],
+        goal: &[[0.3, 0.35], [0.4, 0.1], [0.3, -0.15], [0.1, -0.2]],
+    },
+];
+
+/// A design's path as a script: each waypoint jittered by up to 1.5 cm from the seed's
+/// stream, at the table height, then `settle` steps at rest.
+fn script(path: &[[f64; 2]], seed: u64, settle: usize) -> Script {
+    let mut state = seed;
+    let mut jitter = move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        0.015 * (2.0 * (z >> 11) as f64 / (1u64 << 53) as f64 - 1.0)
+    };
+    let waypoints = path
+        .iter()
+        .map(|&[x, y]| [x + jitter(), y + jitter(), HEIGHT])
+        .collect();
+    Script { waypoints, settle }
+}

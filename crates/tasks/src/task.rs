@@ -1,0 +1,94 @@
+//! The `Task` trait: what a manipulation task gives the planners and the harness.
+
+use std::path::PathBuf;
+
+use subdiff_dynamics::{Model, PhysicsState, Simulator};
+use subdiff_sdf::Scene;
+
+use crate::error::Result;
+use crate::testset::TestPair;
+
+/// The assets folder: `SUBDIFF_ASSETS` if set, else the repository's `assets/`.
+pub fn assets_dir() -> PathBuf {
+    std::env::var_os("SUBDIFF_ASSETS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets")))
+}
+
+/// An axis-aligned box, metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aabb {
+    /// The lower corner.
+    pub min: [f64; 3],
+    /// The upper corner.
+    pub max: [f64; 3],
+}
+
+/// An episode ready to run: the start, the goal and the scene.
+#[derive(Debug, Clone)]
+pub struct Episode {
+    /// The pair's name.
+    pub name: String,
+    /// The seed of the episode (planners derive their streams from it).
+    pub seed: u64,
+    /// The full physics state to start from.
+    pub start: PhysicsState,
+    /// The goal keypoints, K × 3 values, metres.
+    pub goal: Vec<f64>,
+    /// The scene's solids, for the collision term.
+    pub scene: Scene,
+}
+
+/// A manipulation task.
+pub trait Task: Send + Sync {
+    /// Its name (`rope`, `notebook`).
+    fn name(&self) -> &'static str;
+
+    /// The MuJoCo model, with the task's control configuration.
+    fn model(&self) -> &Model;
+
+    /// The episode limit in control steps (the paper: 200 for the rope, 350 for the notebook).
+    fn episode_limit(&self) -> usize;
+
+    /// Where the gripper may go (the random policy samples targets in it).
+    fn workspace(&self) -> Aabb;
+
+    /// The scene of an episode with this seed: the static geometry plus any obstacles the
+    /// seed places.
+    fn scene(&self, seed: u64) -> Result<Scene>;
+
+    /// The start state and scene of a fresh episode with this seed (for data collection).
+    fn reset(&self, seed: u64) -> Result<(PhysicsState, Scene)>;
+
+    /// Generates the task's test pairs by simulation (what `assets/testsets/<name>.toml`
+    /// holds).
+    fn generate_pairs(&self) -> Result<Vec<TestPair>>;
+
+    /// The episode of a test pair: its start script played from the initial state.
+    fn episode(&self, pair: &TestPair) -> Result<Episode> {
+        let mut sim = Simulator::new(self.model())?;
+        pair.start.play(&pair.name, &mut sim, usize::MAX)?;
+        Ok(Episode {
+            name: pair.name.clone(),
+            seed: pair.seed,
+            start: sim.state(),
+            goal: pair.goal.clone(),
+            scene: self.scene(pair.seed)?,
+        })
+    }
+
+    /// The default test set's path, `assets/testsets/<name>.toml`.
+    fn test_set_path(&self) -> PathBuf {
+        assets_dir()
+            .join("testsets")
+            .join(format!("{}.toml", self.name()))
+    }
+}
+
+/// The task called `name`.
+pub fn task_by_name(name: &str) -> Result<Box<dyn Task>> {
+    match name {
+        "rope" => Ok(Box::new(crate::rope::RopeTask::new()?)),
+        other => Err(crate::error::TaskError::UnknownTask(other.to_string())),
+    }
+}

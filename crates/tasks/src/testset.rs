@@ -1,0 +1,89 @@
+//! Test sets: start/goal pairs stored as TOML under `assets/testsets/`.
+//!
+//! A pair holds the scripted gripper motion that leads from the model's initial state to the
+//! start, the scripted motion that led from the start to the goal (so that every goal is
+//! physically reachable, within the episode limit), and the goal keypoints it produced.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, TaskError};
+use crate::script::Script;
+
+/// One start/goal pair.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TestPair {
+    /// A short name (the shape, for the rope).
+    pub name: String,
+    /// The seed the pair was generated from (it also seeds the episode's obstacles).
+    pub seed: u64,
+    /// From the model's initial state to the start.
+    pub start: Script,
+    /// From the start to the goal (the proof of reachability).
+    pub goal_script: Script,
+    /// The goal keypoints, K × 3 values, metres.
+    pub goal: Vec<f64>,
+}
+
+/// The test pairs of one task.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TestSet {
+    /// The task's name.
+    pub task: String,
+    /// The pairs.
+    pub pairs: Vec<TestPair>,
+}
+
+impl TestSet {
+    /// Reads a test set, checking that it belongs to `task` and that goals have `state_len`
+    /// values.
+    pub fn read(path: impl AsRef<Path>, task: &str, state_len: usize) -> Result<Self> {
+        let path = path.as_ref();
+        let problem = |problem: String| TaskError::TestSet {
+            path: path.to_path_buf(),
+            problem,
+        };
+        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let set: Self = toml::from_str(&text).map_err(|err| problem(err.to_string()))?;
+        if set.task != task {
+            return Err(problem(format!(
+                "a test set of task `{}`, not `{task}`",
+                set.task
+            )));
+        }
+        if set.pairs.is_empty() {
+            return Err(problem("no pairs".into()));
+        }
+        for pair in &set.pairs {
+            if pair.goal.len() != state_len || !pair.goal.iter().all(|x| x.is_finite()) {
+                return Err(problem(format!(
+                    "pair `{}`: the goal needs {state_len} finite values",
+                    pair.name
+                )));
+            }
+        }
+        Ok(set)
+    }
+
+    /// Writes the test set atomically.
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        let io = |source| TaskError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let text = toml::to_string(self).map_err(|err| TaskError::TestSet {
+            path: path.to_path_buf(),
+            problem: err.to_string(),
+        })?;
+        let partial = path.with_extension("toml.partial");
+        std::fs::write(&partial, text).map_err(io)?;
+        std::fs::rename(&partial, path).map_err(io)
+    }
+}

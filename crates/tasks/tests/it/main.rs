@@ -1,0 +1,5 @@
+//! Integration tests of the tasks crate on real MuJoCo.
+
+mod metric;
+mod rope;
+mod runner;

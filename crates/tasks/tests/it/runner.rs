@@ -1,0 +1,100 @@
+//! The episode runner, driven by a scripted planner (a stand-in for a method, inside this test).
+
+use std::time::Duration;
+
+use subdiff_dynamics::{Observation, PhysicsState};
+use subdiff_sdf::Scene;
+use subdiff_tasks::{PlanStep, Planner, RopeTask, Task, TestSet, run_episode};
+
+/// Replays a fixed list of controls, then holds still.
+struct Replay {
+    controls: Vec<[f64; 3]>,
+    resets: usize,
+}
+
+impl Planner for Replay {
+    fn name(&self) -> &str {
+        "replay"
+    }
+
+    fn reset(&mut self, goal: &[f64], _: &Scene, _: u64) -> Result<(), String> {
+        assert_eq!(goal.len(), 30);
+        self.resets += 1;
+        Ok(())
+    }
+
+    fn plan(&mut self, _: &Observation, _: &PhysicsState, step: usize) -> Result<PlanStep, String> {
+        let command = self.controls.get(step).copied().unwrap_or([0.0; 3]);
+        Ok(PlanStep {
+            command,
+            subgoals: None,
+            elapsed: Duration::from_millis(1),
+        })
+    }
+}
+
+#[test]
+fn the_runner_records_the_metric_at_every_step() {
+    let task = RopeTask::new().unwrap();
+    let set = TestSet::read(task.test_set_path(), "rope", 30).unwrap();
+    let pair = &set.pairs[2];
+    let episode = task.episode(pair).unwrap();
+    let mut sim = subdiff_dynamics::Simulator::new(task.model()).unwrap();
+    sim.restore(&episode.start).unwrap();
+    let controls = pair.goal_script.controls(sim.observe().gripper, 0.02);
+    let mut planner = Replay {
+        controls,
+        resets: 0,
+    };
+    let record = run_episode(&task, &mut planner, &episode, Some(120)).unwrap();
+    assert_eq!(planner.resets, 1);
+    assert_eq!(record.distances_cm.len(), 121);
+    assert_eq!(record.gripper.len(), 121);
+    assert!(record.distances_cm[0] > 40.0);
+    assert!(
+        record.min_distance_cm() < 1.0,
+        "{}",
+        record.min_distance_cm()
+    );
+    assert_eq!(record.planning_time, Duration::from_millis(120));
+}
+
+#[test]
+fn a_failing_planner_is_an_error_naming_it_and_the_step() {
+    struct Broken;
+    impl Planner for Broken {
+        fn name(&self) -> &str {
+            "broken"
+        }
+        fn reset(&mut self, _: &[f64], _: &Scene, _: u64) -> Result<(), String> {
+            Ok(())
+        }
+        fn plan(
+            &mut self,
+            _: &Observation,
+            _: &PhysicsState,
+            step: usize,
+        ) -> Result<PlanStep, String> {
+            if step == 3 {
+                Err("out of ideas".into())
+            } else {
+                Ok(PlanStep {
+                    command: [0.0; 3],
+                    subgoals: None,
+                    elapsed: Duration::ZERO,
+                })
+            }
+        }
+    }
+    let task = RopeTask::new().unwrap();
+    let (start, scene) = task.reset(0).unwrap();
+    let episode = subdiff_tasks::Episode {
+        name: "straight".into(),
+        seed: 0,
+        start,
+        goal: vec![0.0; 30],
+        scene,
+    };
+    let err = run_episode(&task, &mut Broken, &episode, Some(10)).unwrap_err();
+    assert_eq!(err.to_string(), "planner broken at step 3: out of ideas");
+}
