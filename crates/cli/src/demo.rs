@@ -1,107 +1,79 @@
-//! `subdiff demo`: the main job of `cargo xtask demo`.
+//! `subdiff demo`: the main job of `cargo xtask demo`. MPPI alone (the paper's parameters) on
+//! one rope test pair, with the plot of what happened.
 
 use std::path::PathBuf;
-use std::time::Instant;
 
 use anyhow::{Context, Result};
-use subdiff_dynamics::{ControlConfig, Model, RolloutPool, Rollouts, Simulator};
+use subdiff_mppi::{GoalSetConfig, MppiConfig};
+use subdiff_planner::MppiPlanner;
+use subdiff_tasks::{RopeTask, Task, TestSet, run_episode};
+
+use crate::report;
 
 /// Options of `subdiff demo`.
 #[derive(clap::Args)]
 pub struct DemoArgs {
-    /// The MJCF model (a gripper mocap body and keypoint sites k0, k1, ...).
-    #[arg(long, default_value = "assets/models/chain.xml")]
-    model: PathBuf,
-    /// Rollouts in the batch (N).
-    #[arg(long, default_value_t = 80)]
-    samples: usize,
-    /// Control steps per rollout (H).
-    #[arg(long, default_value_t = 10)]
-    horizon: usize,
-    /// Worker threads; 0 = one per core.
+    /// The rope test pair to run.
+    #[arg(long, default_value = "s-shape")]
+    pair: String,
+    /// Control steps (default: the task's limit, 200).
+    #[arg(long)]
+    steps: Option<usize>,
+    /// Rollout threads; 0 = one per core.
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// The output folder.
+    #[arg(long, default_value = "runs/demo")]
+    out: PathBuf,
 }
 
 /// Runs the demo.
 pub fn run(args: &DemoArgs) -> Result<()> {
-    let model = Model::from_xml_path(&args.model, ControlConfig::default())?;
+    let task = RopeTask::new()?;
+    let set = TestSet::read(
+        task.test_set_path(),
+        task.name(),
+        task.model().num_keypoints() * 3,
+    )?;
+    let pair = set
+        .pairs
+        .iter()
+        .find(|p| p.name == args.pair)
+        .with_context(|| format!("no rope pair named `{}`", args.pair))?;
+    let model = task.model();
     println!(
-        "model {}: {} keypoints, timestep {} s, {} substeps, control period {} ms",
-        model.source_name(),
+        "rope pair `{}`: {} keypoints, {} ms control steps, MPPI alone with K = 80, H = 10",
+        pair.name,
         model.num_keypoints(),
-        model.timestep(),
-        model.control().substeps,
         model.control_period() * 1e3
     );
-
-    // An episode: the gripper draws a horizontal circle of 5 cm radius in 100 control steps.
-    let mut sim = Simulator::new(&model)?;
-    let start = sim.observe();
-    let steps = 100;
-    let middle = model.num_keypoints() / 2;
-    let (mut gripper_reach, mut middle_reach) = (0.0_f64, 0.0_f64);
-    for t in 0..steps {
-        let angle = std::f64::consts::TAU * t as f64 / steps as f64;
-        let speed = std::f64::consts::TAU * 0.05 / steps as f64;
-        sim.step([-speed * angle.sin(), speed * angle.cos(), 0.0])
-            .with_context(|| format!("episode step {t}"))?;
-        let now = sim.observe();
-        gripper_reach = gripper_reach.max(distance(&start.gripper, &now.gripper));
-        middle_reach = middle_reach.max(distance(&start.keypoints[middle], &now.keypoints[middle]));
+    let mut planner = MppiPlanner::new(
+        model,
+        MppiConfig::default(),
+        GoalSetConfig::default(),
+        args.threads,
+    )
+    .map_err(anyhow::Error::msg)?;
+    let record = run_episode(&task, &mut planner, &task.episode(pair)?, args.steps)?;
+    for (t, d) in record.distances_cm.iter().enumerate().step_by(25) {
+        println!("  step {t:>3}: {d:6.2} cm from the goal");
     }
-    let end = sim.observe();
+    let steps = record.distances_cm.len() - 1;
     println!(
-        "episode: {steps} control steps ({:.2} s simulated); the gripper strayed up to {:.1} cm \
-         from its start, keypoint k{middle} up to {:.1} cm",
-        sim.time(),
-        gripper_reach * 100.0,
-        middle_reach * 100.0,
+        "after {steps} steps ({:.1} s planning, {:.0} ms a step): minimum distance {:.2} cm",
+        record.planning_time.as_secs_f64(),
+        record.planning_time.as_secs_f64() * 1e3 / steps.max(1) as f64,
+        record.min_distance_cm()
     );
-
-    // A batch: N rollouts from the episode's end, each pushing the gripper 1 cm per step along
-    // its own horizontal direction.
-    let pool = RolloutPool::new(&model, args.threads)?;
-    let (n, h) = (args.samples, args.horizon);
-    let controls: Vec<f64> = (0..n)
-        .flat_map(|i| {
-            let angle = std::f64::consts::TAU * i as f64 / n as f64;
-            (0..h).flat_map(move |_| [0.01 * angle.cos(), 0.01 * angle.sin(), 0.0])
-        })
-        .collect();
-    let mut out = Rollouts::new(n, h, model.num_keypoints());
-    let began = Instant::now();
-    pool.rollout(&sim.state(), &controls, &mut out)?;
-    let seconds = began.elapsed().as_secs_f64();
-    let physics_steps = n * h * model.control().substeps;
-    let tip = model.num_keypoints() - 1;
-    let spread = (0..n)
-        .map(|i| {
-            let last = out.keypoints_at(i, h - 1);
-            distance(
-                &end.keypoints[tip],
-                &[last[3 * tip], last[3 * tip + 1], last[3 * tip + 2]],
-            )
-        })
-        .fold(0.0_f64, f64::max);
-    let diverged = out.divergence().iter().filter(|d| d.is_some()).count();
+    report::write(
+        &args.out,
+        task.name(),
+        "mppi",
+        std::slice::from_ref(&record),
+    )?;
     println!(
-        "rollouts: {n} x {h} control steps on {} threads = {physics_steps} physics steps in {:.1} ms ({:.0} steps/s)",
-        pool.num_threads(),
-        seconds * 1e3,
-        physics_steps as f64 / seconds
-    );
-    println!(
-        "          tip keypoint k{tip} moved up to {:.1} cm; {diverged} rollouts diverged",
-        spread * 100.0
+        "wrote {}/{{results.json,distances.csv,plot.svg}}",
+        args.out.display()
     );
     Ok(())
-}
-
-fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
 }

@@ -18,7 +18,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Load the chain model, run a batch of rollouts and an episode, and report what happened.
+    /// Run MPPI alone on one rope test pair and plot what happened.
     Demo(demo::DemoArgs),
     /// Run a method on a task's test pairs and report the paper's metric.
     Eval(eval::EvalArgs),

@@ -294,6 +294,7 @@ impl Dataset {
             .map_err(|err| DatasetError::Invalid(format!("cannot lay out the tensors: {err}")))?;
         let bytes = safetensors::serialize(views, Some(self.meta.to_header()))
             .map_err(|err| DatasetError::Invalid(format!("cannot serialise the dataset: {err}")))?;
+        let bytes = canonical_header(bytes);
         let io = |source| DatasetError::Io {
             path: path.to_path_buf(),
             source,
@@ -402,6 +403,21 @@ impl Dataset {
         }
         self.sort_by_id().map_err(|e| e.to_string())
     }
+}
+
+/// The file with its JSON header re-emitted with sorted keys: safetensors writes the metadata
+/// map in hash order, and the same dataset must give the same bytes in every process.
+fn canonical_header(bytes: Vec<u8>) -> Vec<u8> {
+    let n = u64::from_le_bytes(bytes[..8].try_into().expect("an 8-byte length")) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).expect("safetensors wrote valid JSON");
+    // serde_json's maps are sorted (BTreeMap); pad with spaces to 8 bytes, as safetensors does.
+    let mut json = serde_json::to_vec(&header).expect("JSON values serialise");
+    json.resize(json.len().div_ceil(8) * 8, b' ');
+    let mut out = Vec::with_capacity(8 + json.len() + bytes.len() - 8 - n);
+    out.extend((json.len() as u64).to_le_bytes());
+    out.extend(json);
+    out.extend(&bytes[8 + n..]);
+    out
 }
 
 /// The tensor `name`, checked for its dtype and rank.

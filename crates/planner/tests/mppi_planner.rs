@@ -9,9 +9,15 @@ fn run(seed: u64) -> Vec<f64> {
     let set = TestSet::read(task.test_set_path(), "rope", 30).unwrap();
     let mut episode = task.episode(&set.pairs[4]).unwrap();
     episode.seed = seed;
-    let config = MppiConfig { num_samples: 24, horizon: 6, ..MppiConfig::default() };
+    let config = MppiConfig {
+        num_samples: 24,
+        horizon: 6,
+        ..MppiConfig::default()
+    };
     let mut planner = MppiPlanner::new(task.model(), config, GoalSetConfig::default(), 2).unwrap();
-    run_episode(&task, &mut planner, &episode, Some(15)).unwrap().distances_cm
+    run_episode(&task, &mut planner, &episode, Some(15))
+        .unwrap()
+        .distances_cm
 }
 
 #[test]

@@ -22,6 +22,20 @@ fn a_dataset_round_trips_through_a_file() {
     assert_eq!(names, ["rope.safetensors"]);
 }
 
+#[test]
+fn the_same_dataset_gives_the_same_bytes_every_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(0..3);
+    let bytes: Vec<Vec<u8>> = (0..4)
+        .map(|i| {
+            let path = dir.path().join(format!("{i}.safetensors"));
+            data.write(&path).unwrap();
+            std::fs::read(&path).unwrap()
+        })
+        .collect();
+    assert!(bytes.windows(2).all(|w| w[0] == w[1]));
+}
+
 /// Writes the tensors of `dataset(0..2)` with `edit` applied to (name → (dtype, shape, bytes))
 /// and to the header, and returns the error of reading the file back.
 fn read_edited(
