@@ -1,6 +1,7 @@
 //! `subdiff`: the Subgoal Diffuser's command line. Argument parsing and reporting only; the
 //! algorithms live in the library crates.
 
+mod collect;
 mod demo;
 mod eval;
 mod report;
@@ -18,6 +19,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Collect the random-policy dataset of a task.
+    Collect(collect::CollectArgs),
+    /// Merge dataset shards of one collection run.
+    Merge(collect::MergeArgs),
     /// Run MPPI alone on one rope test pair and plot what happened.
     Demo(demo::DemoArgs),
     /// Run a method on a task's test pairs and report the paper's metric.
@@ -29,6 +34,8 @@ enum Command {
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Collect(args) => collect::run(&args),
+        Command::Merge(args) => collect::merge(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Testset(args) => testset::run(&args),

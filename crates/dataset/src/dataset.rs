@@ -409,7 +409,8 @@ impl Dataset {
 /// map in hash order, and the same dataset must give the same bytes in every process.
 fn canonical_header(bytes: Vec<u8>) -> Vec<u8> {
     let n = u64::from_le_bytes(bytes[..8].try_into().expect("an 8-byte length")) as usize;
-    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).expect("safetensors wrote valid JSON");
+    let header: serde_json::Value =
+        serde_json::from_slice(&bytes[8..8 + n]).expect("safetensors wrote valid JSON");
     // serde_json's maps are sorted (BTreeMap); pad with spaces to 8 bytes, as safetensors does.
     let mut json = serde_json::to_vec(&header).expect("JSON values serialise");
     json.resize(json.len().div_ceil(8) * 8, b' ');

@@ -5,6 +5,9 @@ use std::path::PathBuf;
 /// Errors of the tasks crate.
 #[derive(Debug, thiserror::Error)]
 pub enum TaskError {
+    /// A dataset could not be built, read or written.
+    #[error(transparent)]
+    Dataset(#[from] subdiff_dataset::DatasetError),
     /// The simulator failed (a model that does not load, a diverged episode).
     #[error(transparent)]
     Dynamics(#[from] subdiff_dynamics::DynamicsError),

@@ -3,8 +3,8 @@
 //! 200 control steps.
 //!
 //! Control: 5 physics steps of 4 ms per 20 ms control step, |u| ≤ 2 cm. The gripper's
-//! workspace is the box x ∈ [−0.45, 0.5], y ∈ [−0.45, 0.45], z ∈ [0.01, 0.1] m, within the
-//! rope's reach (0.5 m) of the anchor.
+//! workspace is the box x ∈ [−0.45, 0.5], y ∈ [−0.45, 0.45], z ∈ [0.01, 0.06] m, within the
+//! rope's reach (0.5 m, less 2 cm) of the anchor.
 //!
 //! The test pairs come from authored gripper paths (a loop, an S, a hook, …) jittered by each
 //! pair's seed and played in the simulator: the goal is wherever the rope comes to rest.
@@ -55,8 +55,13 @@ impl Task for RopeTask {
     fn workspace(&self) -> Aabb {
         Aabb {
             min: [-0.45, -0.45, HEIGHT],
-            max: [ROPE_LENGTH, 0.45, 0.1],
+            max: [ROPE_LENGTH, 0.45, 0.06],
         }
+    }
+
+    fn accepts_target(&self, point: [f64; 3]) -> bool {
+        // Within reach of the anchor, with 2 cm to spare: the rope cannot stretch.
+        point.iter().map(|c| c * c).sum::<f64>().sqrt() <= ROPE_LENGTH - 0.02
     }
 
     fn scene(&self, _seed: u64) -> Result<Scene> {

@@ -50,8 +50,21 @@ pub trait Task: Send + Sync {
     /// The episode limit in control steps (the paper: 200 for the rope, 350 for the notebook).
     fn episode_limit(&self) -> usize;
 
-    /// Where the gripper may go (the random policy samples targets in it).
+    /// The most obstacles an episode's scene holds (rows of the dataset's `obstacles`).
+    fn max_obstacles(&self) -> usize {
+        0
+    }
+
+    /// The box in which the random policy samples gripper targets.
     fn workspace(&self) -> Aabb;
+
+    /// Whether the random policy may send the gripper to `point` (of the workspace box):
+    /// by default, any point; tasks add reach limits. Points inside obstacles are rejected
+    /// separately.
+    fn accepts_target(&self, point: [f64; 3]) -> bool {
+        let _ = point;
+        true
+    }
 
     /// The scene of an episode with this seed: the static geometry plus any obstacles the
     /// seed places.

@@ -1,5 +1,6 @@
 //! Integration tests of the tasks crate on real MuJoCo.
 
+mod collect;
 mod metric;
 mod rope;
 mod runner;

@@ -1,0 +1,150 @@
+//! `subdiff collect` and `subdiff merge`: the random-policy dataset.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use subdiff_dataset::Dataset;
+use subdiff_tasks::{CollectPlan, RandomPolicyConfig, TestSet, collect, coverage, task_by_name};
+
+/// Options of `subdiff collect`.
+#[derive(clap::Args)]
+pub struct CollectArgs {
+    /// The task.
+    #[arg(long)]
+    task: String,
+    /// Trajectories in the whole run.
+    #[arg(long, default_value_t = 10_000)]
+    episodes: usize,
+    /// Control steps per trajectory.
+    #[arg(long, default_value_t = 100)]
+    steps: usize,
+    /// The run's seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Collect only shard i of n (ids ≡ i mod n), written as its own file; `subdiff merge`
+    /// joins the shards.
+    #[arg(long, value_parser = parse_shard, default_value = "0/1")]
+    shard: (usize, usize),
+    /// The output file (default: runs/data/<task>.safetensors, or <task>.shard-i-of-n...).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads; 0 = one per core.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Trajectories per chunk file (what an interruption can lose at most).
+    #[arg(long, default_value_t = 250)]
+    chunk_size: usize,
+}
+
+fn parse_shard(text: &str) -> Result<(usize, usize), String> {
+    let (i, n) = text
+        .split_once('/')
+        .ok_or("expected i/n, for example 0/4")?;
+    let (i, n) = (
+        i.parse().map_err(|_| "i is not a number")?,
+        n.parse().map_err(|_| "n is not a number")?,
+    );
+    if n == 0 || i >= n {
+        return Err(format!("shard {i}/{n}: need 0 <= i < n"));
+    }
+    Ok((i, n))
+}
+
+/// Collects, then reports throughput and the coverage of the test goals.
+pub fn run(args: &CollectArgs) -> Result<()> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build_global()
+        .context("starting the worker threads")?;
+    let task = task_by_name(&args.task)?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        let name = match args.shard {
+            (0, 1) => format!("{}.safetensors", task.name()),
+            (i, n) => format!("{}.shard-{i}-of-{n}.safetensors", task.name()),
+        };
+        Path::new("runs/data").join(name)
+    });
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let config = RandomPolicyConfig {
+        horizon: args.steps,
+        ..RandomPolicyConfig::default()
+    };
+    let plan = CollectPlan {
+        episodes: args.episodes,
+        seed: args.seed,
+        shard: args.shard,
+        chunk_size: args.chunk_size,
+    };
+    let total = (0..args.episodes)
+        .filter(|id| id % args.shard.1 == args.shard.0)
+        .count();
+    let bar = ProgressBar::new(total as u64).with_style(
+        ProgressStyle::with_template(
+            "collect {msg} [{bar:30}] {pos}/{len} trajectories, {elapsed} elapsed, ETA {eta}",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_message(task.name().to_string());
+    let began = Instant::now();
+    let dataset = collect(task.as_ref(), &config, &plan, &out, &|done| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    let seconds = began.elapsed().as_secs_f64();
+    println!(
+        "wrote {}: {} trajectories x {} steps in {seconds:.1} s ({:.1} trajectories/s, {} threads)",
+        out.display(),
+        dataset.len(),
+        dataset.horizon(),
+        dataset.len() as f64 / seconds,
+        rayon::current_num_threads()
+    );
+    if let Ok(set) = TestSet::read(
+        task.test_set_path(),
+        task.name(),
+        task.model().num_keypoints() * 3,
+    ) {
+        let goals: Vec<Vec<f64>> = set.pairs.iter().map(|p| p.goal.clone()).collect();
+        println!("coverage: distance from each test goal to the nearest dataset state");
+        for (pair, d) in set.pairs.iter().zip(coverage(&dataset, &goals)) {
+            println!("{:>16}: {d:6.2} cm", pair.name);
+        }
+    }
+    Ok(())
+}
+
+/// Options of `subdiff merge`.
+#[derive(clap::Args)]
+pub struct MergeArgs {
+    /// The merged file.
+    #[arg(long)]
+    out: PathBuf,
+    /// The shards (datasets of one collection run).
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+}
+
+/// Merges shards into one dataset, in id order.
+pub fn merge(args: &MergeArgs) -> Result<()> {
+    let parts = args
+        .inputs
+        .iter()
+        .map(Dataset::read)
+        .collect::<Result<Vec<_>, _>>()?;
+    let merged = Dataset::merge(parts)?;
+    if merged.is_empty() {
+        bail!("the shards hold no trajectory");
+    }
+    merged.write(&args.out)?;
+    println!(
+        "wrote {}: {} trajectories",
+        args.out.display(),
+        merged.len()
+    );
+    Ok(())
+}
