@@ -18,8 +18,8 @@ Commands:
   test [args]       setup, then `cargo test --workspace [args]`
   bench [args]      setup, then every criterion benchmark (`cargo bench --workspace [args]`), the
                     MuJoCo Python peer; prints the side-by-side table
-  <other> [args]    setup, then the `subdiff` binary (release build): demo, ...
-                    `cargo xtask -- --help` lists what it runs
+  <other> [args]    setup, then the `subdiff` binary (release build): demo, collect,
+                    merge, eval, testset; `cargo xtask <other> --help` for its options
   help              this text
 
 Environment:
