@@ -11,8 +11,18 @@ use subdiff_tasks::EpisodeRecord;
 use subdiff_tasks::metric::mean_std;
 
 #[derive(Serialize)]
+struct CheckResult<'a> {
+    name: &'a str,
+    value: f64,
+    passed: bool,
+}
+
+#[derive(Serialize)]
 struct PairResult<'a> {
     name: &'a str,
+    /// The task's success checks (the notebook's), if it has any.
+    success: Option<bool>,
+    checks: Vec<CheckResult<'a>>,
     min_distance_cm: f64,
     final_distance_cm: f64,
     planning_seconds: f64,
@@ -38,6 +48,17 @@ pub fn write(out: &Path, task: &str, method: &str, records: &[EpisodeRecord]) ->
         .iter()
         .map(|r| PairResult {
             name: &r.name,
+            success: r.outcome.as_ref().map(|o| o.success()),
+            checks: r
+                .outcome
+                .iter()
+                .flat_map(|o| &o.checks)
+                .map(|c| CheckResult {
+                    name: &c.name,
+                    value: c.value,
+                    passed: c.passed,
+                })
+                .collect(),
             min_distance_cm: r.min_distance_cm(),
             final_distance_cm: *r.distances_cm.last().unwrap_or(&f64::NAN),
             planning_seconds: r.planning_time.as_secs_f64(),

@@ -1,6 +1,6 @@
 //! `Simulator`: one MuJoCo instance stepped one control at a time (an episode's real world).
 
-use mujoco_rs::prelude::MjData;
+use mujoco_rs::prelude::{MjData, MjtJoint, MjtObjBase};
 
 use crate::control::{self, Data};
 use crate::error::{Divergence, DynamicsError, Result};
@@ -60,6 +60,53 @@ impl Simulator {
         self.steps += 1;
         let diverged = |cause| DynamicsError::Diverged(Divergence { step, cause });
         control::advance(&self.model, &mut self.data, u).map_err(diverged)
+    }
+
+    /// Places the mocap body `body` (not the gripper: an obstacle, say) at `position` with
+    /// orientation `quaternion` (w, x, y, z). It stays there: only the gripper is driven.
+    pub fn set_mocap_pose(
+        &mut self,
+        body: &str,
+        position: [f64; 3],
+        quaternion: [f64; 4],
+    ) -> Result<()> {
+        let raw = self.model.raw();
+        let problem = |problem: String| DynamicsError::Model {
+            source_name: self.model.source_name().to_string(),
+            problem,
+        };
+        let id = raw
+            .name_to_id(MjtObjBase::mjOBJ_BODY, body)
+            .ok_or_else(|| problem(format!("no body named `{body}`")))?;
+        let mocap = usize::try_from(raw.body_mocapid()[id])
+            .map_err(|_| problem(format!("body `{body}` is not a mocap body")))?;
+        if mocap == self.model.gripper_mocap() {
+            return Err(problem(
+                "the gripper moves by controls, not by placement".into(),
+            ));
+        }
+        let norm = quaternion.iter().map(|q| q * q).sum::<f64>().sqrt();
+        if !(norm > 1e-12 && position.iter().chain(&quaternion).all(|x| x.is_finite())) {
+            return Err(problem(format!(
+                "invalid pose for `{body}`: {position:?}, {quaternion:?}"
+            )));
+        }
+        self.data.mocap_pos_mut()[mocap] = position;
+        self.data.mocap_quat_mut()[mocap] = quaternion.map(|q| q / norm);
+        self.data.kinematics();
+        Ok(())
+    }
+
+    /// The position (qpos) of the 1-dof joint `joint` (a hinge's angle in radians, a slide's
+    /// offset in metres); `None` if there is no such hinge or slide joint.
+    pub fn joint_position(&self, joint: &str) -> Option<f64> {
+        let raw = self.model.raw();
+        let id = raw.name_to_id(MjtObjBase::mjOBJ_JOINT, joint)?;
+        let one_dof = matches!(
+            raw.jnt_type()[id],
+            MjtJoint::mjJNT_HINGE | MjtJoint::mjJNT_SLIDE
+        );
+        one_dof.then(|| self.data.qpos()[raw.jnt_qposadr()[id] as usize])
     }
 
     /// The simulated time, in seconds.

@@ -36,7 +36,7 @@ pub enum TaskError {
         problem: String,
     },
     /// No task has this name.
-    #[error("unknown task `{0}` (known: rope)")]
+    #[error("unknown task `{0}` (known: rope, notebook)")]
     UnknownTask(String),
     /// The planner failed during an episode.
     #[error("planner {planner} at step {step}: {message}")]

@@ -9,11 +9,12 @@
 //! The test pairs come from authored gripper paths (a loop, an S, a hook, …) jittered by each
 //! pair's seed and played in the simulator: the goal is wherever the rope comes to rest.
 
-use subdiff_dynamics::{ControlConfig, Model, PhysicsState, Simulator};
-use subdiff_sdf::Scene;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use subdiff_dynamics::{ControlConfig, Model, Simulator};
 
 use crate::error::Result;
-use crate::script::Script;
+use crate::script::{Script, jitter};
 use crate::task::{Aabb, Task, assets_dir};
 use crate::testset::TestPair;
 
@@ -64,12 +65,8 @@ impl Task for RopeTask {
         point.iter().map(|c| c * c).sum::<f64>().sqrt() <= ROPE_LENGTH - 0.02
     }
 
-    fn scene(&self, _seed: u64) -> Result<Scene> {
-        Ok(self.model.static_scene()?)
-    }
-
-    fn reset(&self, _seed: u64) -> Result<(PhysicsState, Scene)> {
-        Ok((Simulator::new(&self.model)?.state(), self.scene(0)?))
+    fn start(&self, _seed: u64) -> Result<Simulator> {
+        Ok(Simulator::new(&self.model)?)
     }
 
     /// The ten pairs, from their authored paths and seeds.
@@ -192,21 +189,13 @@ const DESIGNS: [Design; 10] = [
     },
 ];
 
-/// A design's path as a script: each waypoint jittered by up to 1.5 cm from the seed's
-/// stream, at the table height, then `settle` steps at rest.
+/// A design's path as a script: at the table height, each waypoint jittered by up to 1.5 cm
+/// from the seed's stream, then `settle` steps at rest.
 fn script(path: &[[f64; 2]], seed: u64, settle: usize) -> Script {
-    let mut state = seed;
-    let mut jitter = move || {
-        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        0.015 * (2.0 * (z >> 11) as f64 / (1u64 << 53) as f64 - 1.0)
-    };
-    let waypoints = path
-        .iter()
-        .map(|&[x, y]| [x + jitter(), y + jitter(), HEIGHT])
-        .collect();
-    Script { waypoints, settle }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let waypoints: Vec<[f64; 3]> = path.iter().map(|&[x, y]| [x, y, HEIGHT]).collect();
+    Script {
+        waypoints: jitter(&waypoints, 0.015, &mut rng),
+        settle,
+    }
 }

@@ -7,7 +7,7 @@ use subdiff_dynamics::Simulator;
 use crate::error::{Result, TaskError};
 use crate::metric::distance_cm;
 use crate::planner::Planner;
-use crate::task::{Episode, Task};
+use crate::task::{Episode, Outcome, Task};
 
 /// What happened in one episode.
 #[derive(Debug, Clone, PartialEq)]
@@ -24,6 +24,8 @@ pub struct EpisodeRecord {
     pub goal: Vec<f64>,
     /// Total planning time.
     pub planning_time: Duration,
+    /// The task's success checks at the end, if it has any.
+    pub outcome: Option<Outcome>,
 }
 
 impl EpisodeRecord {
@@ -62,6 +64,7 @@ pub fn run_episode(
         final_keypoints: Vec::new(),
         goal: episode.goal.clone(),
         planning_time: Duration::ZERO,
+        outcome: None,
     };
     let mut observation = observation;
     for step in 0..steps.unwrap_or(task.episode_limit()) {
@@ -77,5 +80,6 @@ pub fn run_episode(
         record.gripper.push(observation.gripper);
     }
     record.final_keypoints = observation.stacked_keypoints();
+    record.outcome = task.outcome(&sim, &record.gripper, &episode.scene);
     Ok(record)
 }

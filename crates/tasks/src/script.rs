@@ -5,6 +5,7 @@
 //! straight towards each waypoint in turn by at most `max_delta` per control step, then holds
 //! still for `settle` steps so that the object comes to rest.
 
+use rand::RngExt;
 use serde::{Deserialize, Serialize};
 use subdiff_dynamics::Simulator;
 
@@ -62,4 +63,18 @@ impl Script {
         }
         Ok(controls.len())
     }
+}
+
+/// `waypoints` moved by up to `amplitude` metres along x and y, drawn from `rng`.
+pub fn jitter(waypoints: &[[f64; 3]], amplitude: f64, rng: &mut impl rand::Rng) -> Vec<[f64; 3]> {
+    waypoints
+        .iter()
+        .map(|&[x, y, z]| {
+            [
+                x + rng.random_range(-amplitude..=amplitude),
+                y + rng.random_range(-amplitude..=amplitude),
+                z,
+            ]
+        })
+        .collect()
 }

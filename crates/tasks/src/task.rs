@@ -24,6 +24,31 @@ pub struct Aabb {
     pub max: [f64; 3],
 }
 
+/// One success check of an episode: what was measured and whether it passed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Check {
+    /// What is checked, with its unit (for example `hinge from closed (deg)`).
+    pub name: String,
+    /// The measured value.
+    pub value: f64,
+    /// Whether it passed.
+    pub passed: bool,
+}
+
+/// The task-specific success of an episode: every check must pass.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// The checks.
+    pub checks: Vec<Check>,
+}
+
+impl Outcome {
+    /// Whether every check passed.
+    pub fn success(&self) -> bool {
+        self.checks.iter().all(|c| c.passed)
+    }
+}
+
 /// An episode ready to run: the start, the goal and the scene.
 #[derive(Debug, Clone)]
 pub struct Episode {
@@ -66,12 +91,27 @@ pub trait Task: Send + Sync {
         true
     }
 
-    /// The scene of an episode with this seed: the static geometry plus any obstacles the
-    /// seed places.
-    fn scene(&self, seed: u64) -> Result<Scene>;
+    /// A fresh simulation for an episode with this seed: the model's initial state with the
+    /// obstacles the seed places.
+    fn start(&self, seed: u64) -> Result<Simulator>;
 
-    /// The start state and scene of a fresh episode with this seed (for data collection).
-    fn reset(&self, seed: u64) -> Result<(PhysicsState, Scene)>;
+    /// The start state and the scene's solids (for the SDF) of a fresh episode with this seed.
+    fn reset(&self, seed: u64) -> Result<(PhysicsState, Scene)> {
+        let sim = self.start(seed)?;
+        Ok((sim.state(), sim.scene()?))
+    }
+
+    /// Task-specific success checks at the end of an episode (`sim` at its final state,
+    /// `gripper_path` every gripper position of the episode); `None` if the task has none.
+    fn outcome(
+        &self,
+        sim: &Simulator,
+        gripper_path: &[[f64; 3]],
+        scene: &Scene,
+    ) -> Option<Outcome> {
+        let _ = (sim, gripper_path, scene);
+        None
+    }
 
     /// Generates the task's test pairs by simulation (what `assets/testsets/<name>.toml`
     /// holds).
@@ -79,14 +119,14 @@ pub trait Task: Send + Sync {
 
     /// The episode of a test pair: its start script played from the initial state.
     fn episode(&self, pair: &TestPair) -> Result<Episode> {
-        let mut sim = Simulator::new(self.model())?;
+        let mut sim = self.start(pair.seed)?;
         pair.start.play(&pair.name, &mut sim, usize::MAX)?;
         Ok(Episode {
             name: pair.name.clone(),
             seed: pair.seed,
             start: sim.state(),
             goal: pair.goal.clone(),
-            scene: self.scene(pair.seed)?,
+            scene: sim.scene()?,
         })
     }
 
@@ -102,6 +142,7 @@ pub trait Task: Send + Sync {
 pub fn task_by_name(name: &str) -> Result<Box<dyn Task>> {
     match name {
         "rope" => Ok(Box::new(crate::rope::RopeTask::new()?)),
+        "notebook" => Ok(Box::new(crate::notebook::NotebookTask::new()?)),
         other => Err(crate::error::TaskError::UnknownTask(other.to_string())),
     }
 }

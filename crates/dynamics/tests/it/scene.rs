@@ -51,3 +51,62 @@ fn the_chain_has_no_static_geometry() {
     let model = Model::from_xml_path(path, ControlConfig::default()).unwrap();
     assert!(model.static_scene().unwrap().shapes().is_empty());
 }
+
+const PLACED: &str = r#"<mujoco><worldbody>
+    <geom type="plane" size="1 1 0.1"/>
+    <body name="post" mocap="true" pos="5 5 5"><geom type="box" size="0.1 0.1 0.2"/></body>
+    <body name="plate" pos="0 0 0.5">
+      <geom type="box" size="0.1 0.1 0.01"/><site name="k0"/>
+      <body name="flap" pos="0.12 0 0"><joint name="hinge" type="hinge" axis="0 1 0"/><geom type="box" pos="0.1 0 0" size="0.1 0.1 0.01"/></body>
+    </body>
+    <body name="gripper" mocap="true"/>
+  </worldbody></mujoco>"#;
+
+#[test]
+fn placed_mocap_obstacles_join_the_scene_where_they_stand() {
+    let model = Model::from_xml_str(PLACED, ControlConfig::default()).unwrap();
+    let mut sim = subdiff_dynamics::Simulator::new(&model).unwrap();
+    let quarter_turn = [0.5f64.sqrt(), 0.0, 0.0, 0.5f64.sqrt()];
+    sim.set_mocap_pose("post", [1.0, 0.0, 0.2], quarter_turn)
+        .unwrap();
+    let scene = sim.scene().unwrap();
+    // The plane, the welded plate and the placed post; not the hinged flap.
+    assert_eq!(
+        scene.shapes().iter().map(Shape::kind).collect::<Vec<_>>(),
+        ["plane", "box", "box"]
+    );
+    // Turned about z, the post is still 0.1 from its centre along x and y.
+    assert!((scene.distance([1.3, 0.0, 0.2]) - 0.2).abs() < 1e-9);
+    assert!(scene.distance([1.0, 0.0, 0.2]) < 0.0);
+    // The placement is part of the physics state.
+    let state = sim.state();
+    let mut other = subdiff_dynamics::Simulator::new(&model).unwrap();
+    other.restore(&state).unwrap();
+    assert!(other.scene().unwrap().distance([1.0, 0.0, 0.2]) < 0.0);
+
+    assert!(
+        sim.set_mocap_pose("gripper", [0.0; 3], [1.0, 0.0, 0.0, 0.0])
+            .is_err()
+    );
+    assert!(
+        sim.set_mocap_pose("plate", [0.0; 3], [1.0, 0.0, 0.0, 0.0])
+            .is_err()
+    );
+    assert!(
+        sim.set_mocap_pose("post", [f64::NAN; 3], [1.0, 0.0, 0.0, 0.0])
+            .is_err()
+    );
+}
+
+#[test]
+fn hinge_angles_are_read_by_joint_name() {
+    let model = Model::from_xml_str(PLACED, ControlConfig::default()).unwrap();
+    let mut sim = subdiff_dynamics::Simulator::new(&model).unwrap();
+    assert_eq!(sim.joint_position("hinge"), Some(0.0));
+    for _ in 0..10 {
+        sim.step([0.0; 3]).unwrap(); // the flap falls about its hinge from the welded plate
+    }
+    let angle = sim.joint_position("hinge").unwrap();
+    assert!(angle.abs() > 0.05, "{angle}");
+    assert_eq!(sim.joint_position("nope"), None);
+}

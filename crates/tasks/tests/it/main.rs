@@ -2,5 +2,6 @@
 
 mod collect;
 mod metric;
+mod notebook;
 mod rope;
 mod runner;

@@ -1,0 +1,73 @@
+//! The notebook task and its stored test set.
+
+use subdiff_dynamics::Simulator;
+use subdiff_sdf::SignedDistance;
+use subdiff_tasks::metric::distance_cm;
+use subdiff_tasks::{NotebookTask, Task, TestSet};
+
+#[test]
+fn every_stored_goal_is_a_closed_notebook_on_the_table_reached_by_its_script() {
+    let task = NotebookTask::new().unwrap();
+    let set = TestSet::read(task.test_set_path(), "notebook", 30).unwrap();
+    assert_eq!(set.pairs.len(), 10);
+    for pair in &set.pairs {
+        let episode = task.episode(pair).unwrap();
+        let mut sim = Simulator::new(task.model()).unwrap();
+        sim.restore(&episode.start).unwrap();
+        let start = sim.observe();
+        // At the start the notebook lies open on the floor: every check fails but clearance.
+        let before = task
+            .outcome(&sim, &[start.gripper], &episode.scene)
+            .unwrap();
+        assert!(
+            !before.checks[0].passed && !before.checks[1].passed,
+            "{}: {before:?}",
+            pair.name
+        );
+        let controls = pair
+            .goal_script
+            .controls(start.gripper, task.model().control().max_delta);
+        assert!(
+            controls.len() <= 350,
+            "{}: {} steps",
+            pair.name,
+            controls.len()
+        );
+        let mut path = vec![start.gripper];
+        for u in controls {
+            sim.step(u).unwrap();
+            path.push(sim.observe().gripper);
+        }
+        let replayed = distance_cm(&sim.observe().stacked_keypoints(), &pair.goal);
+        assert!(
+            replayed < 1.0,
+            "{}: the replay ends {replayed} cm from the goal",
+            pair.name
+        );
+        let outcome = task.outcome(&sim, &path, &episode.scene).unwrap();
+        assert!(outcome.success(), "{}: {outcome:?}", pair.name);
+    }
+}
+
+#[test]
+fn each_seed_places_the_obstacles_clear_of_the_notebook_and_the_table() {
+    let task = NotebookTask::new().unwrap();
+    let (_, first) = task.reset(1).unwrap();
+    let (_, second) = task.reset(2).unwrap();
+    let kinds: Vec<_> = first.shapes().iter().map(|s| s.kind()).collect();
+    assert_eq!(kinds, ["plane", "box", "box", "box", "box"]); // floor, table, three obstacles
+    assert_ne!(first, second);
+    assert_eq!(first, task.reset(1).unwrap().1);
+    for scene in [&first, &second] {
+        // The notebook's footprint and the table's top are free.
+        for p in [
+            [-0.14, 0.1, 0.05],
+            [0.14, -0.1, 0.05],
+            [0.0, 0.0, 0.3],
+            [0.55, 0.0, 0.32],
+        ] {
+            assert!(scene.distance(p) > 0.0, "{p:?} in {scene:?}");
+        }
+    }
+    assert_eq!(task.max_obstacles(), 4);
+}
