@@ -81,9 +81,22 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             .with_context(|| format!("pair `{}`", pair.name))?;
         bar.inc(steps as u64);
         // `println` through the bar, so that lines show without a terminal too.
+        let checks = record.outcome.as_ref().map_or(String::new(), |outcome| {
+            let failed: Vec<String> = outcome
+                .checks
+                .iter()
+                .filter(|c| !c.passed)
+                .map(|c| format!("{} = {:.3}", c.name, c.value))
+                .collect();
+            if failed.is_empty() {
+                "; success".into()
+            } else {
+                format!("; failed: {}", failed.join(", "))
+            }
+        });
         bar.suspend(|| {
             println!(
-                "{:>16}: min distance {:5.2} cm (final {:5.2} cm)",
+                "{:>16}: min distance {:5.2} cm (final {:5.2} cm){checks}",
                 record.name,
                 record.min_distance_cm(),
                 record.distances_cm.last().unwrap_or(&f64::NAN)
@@ -105,6 +118,14 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         task.name(),
         records.len()
     );
+    let outcomes: Vec<bool> = records
+        .iter()
+        .filter_map(|r| r.outcome.as_ref().map(|o| o.success()))
+        .collect();
+    if !outcomes.is_empty() {
+        let successes = outcomes.iter().filter(|&&s| s).count();
+        println!("task success: {successes} of {} pairs", outcomes.len());
+    }
     println!(
         "wrote {}/{{results.json,distances.csv,plot.svg}}",
         out.display()
