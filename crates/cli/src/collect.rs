@@ -104,17 +104,39 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         dataset.len() as f64 / seconds,
         rayon::current_num_threads()
     );
-    if let Ok(set) = TestSet::read(
-        task.test_set_path(),
-        task.name(),
-        task.model().num_keypoints() * 3,
-    ) {
-        let goals: Vec<Vec<f64>> = set.pairs.iter().map(|p| p.goal.clone()).collect();
-        println!("coverage: distance from each test goal to the nearest dataset state");
-        for (pair, d) in set.pairs.iter().zip(coverage(&dataset, &goals)) {
-            println!("{:>16}: {d:6.2} cm", pair.name);
-        }
+    let state_len = task.model().num_keypoints() * 3;
+    if let Ok(set) = TestSet::read(task.test_set_path(), task.name(), state_len) {
+        print_coverage(&set, &dataset);
     }
+    Ok(())
+}
+
+fn print_coverage(set: &TestSet, dataset: &Dataset) {
+    let goals: Vec<Vec<f64>> = set.pairs.iter().map(|p| p.goal.clone()).collect();
+    println!("coverage: distance from each test goal to the nearest dataset state");
+    for (pair, d) in set.pairs.iter().zip(coverage(dataset, &goals)) {
+        println!("{:>16}: {d:6.2} cm", pair.name);
+    }
+}
+
+/// Options of `subdiff coverage`.
+#[derive(clap::Args)]
+pub struct CoverageArgs {
+    /// The dataset.
+    #[arg(long)]
+    dataset: PathBuf,
+    /// The test set (default: the dataset's task's, in assets/testsets/).
+    #[arg(long)]
+    pairs: Option<PathBuf>,
+}
+
+/// Prints, for each test goal, the distance to the nearest state of a dataset.
+pub fn coverage_report(args: &CoverageArgs) -> Result<()> {
+    let dataset = Dataset::read(&args.dataset)?;
+    let task = task_by_name(&dataset.meta().task)?;
+    let path = args.pairs.clone().unwrap_or_else(|| task.test_set_path());
+    let set = TestSet::read(&path, task.name(), dataset.num_keypoints() * 3)?;
+    print_coverage(&set, &dataset);
     Ok(())
 }
 

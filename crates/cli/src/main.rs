@@ -21,6 +21,8 @@ struct Cli {
 enum Command {
     /// Collect the random-policy dataset of a task.
     Collect(collect::CollectArgs),
+    /// How near a dataset's states come to a task's test goals.
+    Coverage(collect::CoverageArgs),
     /// Merge dataset shards of one collection run.
     Merge(collect::MergeArgs),
     /// Run MPPI alone on one rope test pair and plot what happened.
@@ -36,6 +38,7 @@ fn main() {
     let result = match cli.command {
         Command::Collect(args) => collect::run(&args),
         Command::Merge(args) => collect::merge(&args),
+        Command::Coverage(args) => collect::coverage_report(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Testset(args) => testset::run(&args),

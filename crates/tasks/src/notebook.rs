@@ -12,12 +12,12 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use subdiff_dynamics::{ControlConfig, Model, Simulator};
+use subdiff_dynamics::{Model, Simulator};
 use subdiff_sdf::{Scene, SignedDistance};
 
 use crate::error::Result;
 use crate::script::{Script, jitter};
-use crate::task::{Aabb, Check, Outcome, Task, assets_dir};
+use crate::task::{Aabb, Check, Outcome, Task, load_model};
 use crate::testset::TestPair;
 
 /// The table's top, metres.
@@ -36,11 +36,7 @@ pub struct NotebookTask {
 impl NotebookTask {
     /// Loads `assets/models/notebook.xml`.
     pub fn new() -> Result<Self> {
-        let control = ControlConfig {
-            substeps: 5,
-            max_delta: 0.02,
-        };
-        let model = Model::from_xml_path(assets_dir().join("models/notebook.xml"), control)?;
+        let model = load_model("notebook.xml")?;
         Ok(Self { model })
     }
 }

@@ -11,11 +11,11 @@
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use subdiff_dynamics::{ControlConfig, Model, Simulator};
+use subdiff_dynamics::{Model, Simulator};
 
 use crate::error::Result;
 use crate::script::{Script, jitter};
-use crate::task::{Aabb, Task, assets_dir};
+use crate::task::{Aabb, Task, load_model};
 use crate::testset::TestPair;
 
 /// The rope's length, metres: no gripper target lies farther than this from the anchor.
@@ -31,11 +31,7 @@ pub struct RopeTask {
 impl RopeTask {
     /// Loads `assets/models/rope.xml`.
     pub fn new() -> Result<Self> {
-        let control = ControlConfig {
-            substeps: 5,
-            max_delta: 0.02,
-        };
-        let model = Model::from_xml_path(assets_dir().join("models/rope.xml"), control)?;
+        let model = load_model("rope.xml")?;
         Ok(Self { model })
     }
 }

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use subdiff_dynamics::{Model, PhysicsState, Simulator};
+use subdiff_dynamics::{ControlConfig, Model, PhysicsState, Simulator};
 use subdiff_sdf::Scene;
 
 use crate::error::Result;
@@ -13,6 +13,19 @@ pub fn assets_dir() -> PathBuf {
     std::env::var_os("SUBDIFF_ASSETS")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets")))
+}
+
+/// Loads `assets/models/<file>` with the tasks' control: 5 physics steps per control step (the
+/// models' 4 ms timestep: 20 ms) and |u| ≤ 2 cm.
+pub(crate) fn load_model(file: &str) -> Result<Model> {
+    let control = ControlConfig {
+        substeps: 5,
+        max_delta: 0.02,
+    };
+    Ok(Model::from_xml_path(
+        assets_dir().join("models").join(file),
+        control,
+    )?)
 }
 
 /// An axis-aligned box, metres.
