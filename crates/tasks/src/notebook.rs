@@ -7,12 +7,16 @@
 //! x ∈ [−0.45, 0.3], y ∈ [−0.45, 0.45], clear of the notebook, the table and one another.
 //! The random policy's workspace is x ∈ [−0.45, 0.75], y ∈ [−0.45, 0.45], z ∈ [0.005, 0.7].
 //!
+//! Collection starts ([`Task::reset`]) vary: open on the floor, laid open on the table, or part
+//! of the way to closed, so that the random policy's data covers the table and the closed
+//! notebook (with floor starts alone, no state came within 27 cm of a test goal).
+//!
 //! Success, besides the keypoint metric: the hinge within 15° of closed, every keypoint on the
 //! table (above its top, inside its footprint), and the gripper never inside a solid.
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use subdiff_dynamics::{Model, Simulator};
+use subdiff_dynamics::{Model, PhysicsState, Simulator};
 use subdiff_sdf::{Scene, SignedDistance};
 
 use crate::error::Result;
@@ -98,6 +102,30 @@ impl Task for NotebookTask {
         Ok(sim)
     }
 
+    /// A collection start: a third of episodes begin open on the floor (dragged a little), a
+    /// third with the notebook already laid open on the table, a third part of the way to
+    /// closed, so that the random policy's data reaches the table and the closed notebook.
+    fn reset(&self, seed: u64) -> Result<(PhysicsState, Scene)> {
+        let mut sim = self.start(seed)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0f_da7a);
+        drag_script(&mut rng).play("collection start", &mut sim, usize::MAX)?;
+        let mode = rng.random_range(0..3);
+        if mode > 0 {
+            let waypoints = pick_lay_close(sim.observe().gripper, &mut rng);
+            let keep = if mode == 1 {
+                6
+            } else {
+                rng.random_range(7..=10)
+            };
+            let script = Script {
+                waypoints: waypoints[..keep].to_vec(),
+                settle: 10,
+            };
+            script.play("collection start", &mut sim, usize::MAX)?;
+        }
+        Ok((sim.state(), sim.scene()?))
+    }
+
     fn outcome(
         &self,
         sim: &Simulator,
@@ -151,42 +179,12 @@ impl Task for NotebookTask {
             .map(|i| {
                 let seed = 2000 + i as u64;
                 let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(104_729));
-                let drag = [
-                    -0.14 + rng.random_range(-0.08..=0.08),
-                    rng.random_range(-0.08..=0.08),
-                    0.01,
-                ];
-                let start = Script {
-                    waypoints: vec![drag],
-                    settle: 25,
-                };
+                let start = drag_script(&mut rng);
                 let mut sim = self.start(seed)?;
                 let name = format!("pick-lay-close-{i}");
                 start.play(&name, &mut sim, usize::MAX)?;
                 let grip = sim.observe().gripper;
-                // Where the notebook will lie: its spine near x = 0.58 + dx, at y = dy.
-                let (dx, dy) = (
-                    rng.random_range(-0.04..=0.02),
-                    rng.random_range(-0.08..=0.08),
-                );
-                let place = |x: f64, z: f64| [x + dx, dy, z];
-                let carry = [[grip[0], grip[1], 0.65], place(0.72, 0.65)];
-                let lay = [
-                    place(0.72, 0.58),
-                    place(0.6, 0.45),
-                    place(0.5, 0.36),
-                    place(0.44, 0.315),
-                ];
-                let close = [
-                    place(0.48, 0.42),
-                    place(0.58, 0.46),
-                    place(0.68, 0.42),
-                    place(0.72, 0.33),
-                ];
-                let mut waypoints = carry.to_vec();
-                waypoints.extend(jitter(&lay[..1], 0.01, &mut rng));
-                waypoints.extend(&lay[1..]);
-                waypoints.extend(close);
+                let waypoints = pick_lay_close(grip, &mut rng);
                 let goal_script = Script {
                     waypoints,
                     settle: 25,
@@ -202,4 +200,46 @@ impl Task for NotebookTask {
             })
             .collect()
     }
+}
+
+/// A start script: the notebook dragged by up to 8 cm on the floor, then left to rest.
+fn drag_script(rng: &mut ChaCha8Rng) -> Script {
+    let drag = [
+        -0.14 + rng.random_range(-0.08..=0.08),
+        rng.random_range(-0.08..=0.08),
+        0.01,
+    ];
+    Script {
+        waypoints: vec![drag],
+        settle: 25,
+    }
+}
+
+/// The gripper's way from `grip` (holding the notebook open on the floor) to a closed notebook
+/// on the table: carry it high over the table (2 waypoints), lay it open with its spine near
+/// x = 0.58 + dx, y = dy (4), lift cover A over the spine onto B (4).
+fn pick_lay_close(grip: [f64; 3], rng: &mut ChaCha8Rng) -> Vec<[f64; 3]> {
+    let (dx, dy) = (
+        rng.random_range(-0.04..=0.02),
+        rng.random_range(-0.08..=0.08),
+    );
+    let place = |x: f64, z: f64| [x + dx, dy, z];
+    let carry = [[grip[0], grip[1], 0.65], place(0.72, 0.65)];
+    let lay = [
+        place(0.72, 0.58),
+        place(0.6, 0.45),
+        place(0.5, 0.36),
+        place(0.44, 0.315),
+    ];
+    let close = [
+        place(0.48, 0.42),
+        place(0.58, 0.46),
+        place(0.68, 0.42),
+        place(0.72, 0.33),
+    ];
+    let mut waypoints = carry.to_vec();
+    waypoints.extend(jitter(&lay[..1], 0.01, rng));
+    waypoints.extend(&lay[1..]);
+    waypoints.extend(close);
+    waypoints
 }

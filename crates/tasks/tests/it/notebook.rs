@@ -71,3 +71,23 @@ fn each_seed_places_the_obstacles_clear_of_the_notebook_and_the_table() {
     }
     assert_eq!(task.max_obstacles(), 4);
 }
+
+#[test]
+fn collection_starts_include_the_notebook_on_the_table() {
+    let task = NotebookTask::new().unwrap();
+    let mut on_table = 0;
+    let mut on_floor = 0;
+    for seed in 0..9 {
+        let (state, _) = task.reset(seed).unwrap();
+        let mut sim = Simulator::new(task.model()).unwrap();
+        sim.restore(&state).unwrap();
+        let lowest = sim.observe().keypoints.iter().map(|k| k[2]).fold(f64::INFINITY, f64::min);
+        if lowest > 0.29 {
+            on_table += 1;
+        } else if lowest < 0.05 {
+            on_floor += 1;
+        }
+        assert_eq!(task.reset(seed).unwrap().0, state, "seed {seed} repeats");
+    }
+    assert!(on_table >= 3 && on_floor >= 2, "{on_table} on the table, {on_floor} on the floor");
+}
