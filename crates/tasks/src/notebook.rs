@@ -107,7 +107,7 @@ impl Task for NotebookTask {
     /// closed, so that the random policy's data reaches the table and the closed notebook.
     fn reset(&self, seed: u64) -> Result<(PhysicsState, Scene)> {
         let mut sim = self.start(seed)?;
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0f_da7a);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x005e_ed0f_da7a);
         drag_script(&mut rng).play("collection start", &mut sim, usize::MAX)?;
         let mode = rng.random_range(0..3);
         if mode > 0 {

@@ -81,7 +81,12 @@ fn collection_starts_include_the_notebook_on_the_table() {
         let (state, _) = task.reset(seed).unwrap();
         let mut sim = Simulator::new(task.model()).unwrap();
         sim.restore(&state).unwrap();
-        let lowest = sim.observe().keypoints.iter().map(|k| k[2]).fold(f64::INFINITY, f64::min);
+        let lowest = sim
+            .observe()
+            .keypoints
+            .iter()
+            .map(|k| k[2])
+            .fold(f64::INFINITY, f64::min);
         if lowest > 0.29 {
             on_table += 1;
         } else if lowest < 0.05 {
@@ -89,5 +94,8 @@ fn collection_starts_include_the_notebook_on_the_table() {
         }
         assert_eq!(task.reset(seed).unwrap().0, state, "seed {seed} repeats");
     }
-    assert!(on_table >= 3 && on_floor >= 2, "{on_table} on the table, {on_floor} on the floor");
+    assert!(
+        on_table >= 3 && on_floor >= 2,
+        "{on_table} on the table, {on_floor} on the floor"
+    );
 }
