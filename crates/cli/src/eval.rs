@@ -40,7 +40,8 @@ pub struct EvalArgs {
     out: Option<PathBuf>,
 }
 
-/// Runs the evaluation and writes `results.json`, `distances.csv` and `plot.svg`.
+/// Runs the evaluation and writes `results.json`, `distances.csv` and `plot.svg` (plus each
+/// episode in `episodes/`, from which an interrupted run resumes).
 pub fn run(args: &EvalArgs) -> Result<()> {
     let task = task_by_name(&args.task)?;
     let path = args.pairs.clone().unwrap_or_else(|| task.test_set_path());
@@ -72,13 +73,35 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         .expect("a valid template")
         .progress_chars("=> "),
     );
+    let out = args.out.clone().unwrap_or_else(|| {
+        Path::new("runs/eval").join(format!("{}-{}", task.name(), planner.name()))
+    });
+    // Each finished episode is kept in `<out>/episodes/`, so that an interrupted evaluation
+    // resumes where it stopped; a kept episode counts only for the same pair, seed and length.
+    let episodes = out.join("episodes");
+    std::fs::create_dir_all(&episodes)
+        .with_context(|| format!("creating {}", episodes.display()))?;
     let mut records = Vec::new();
     for pair in &set.pairs {
         bar.set_message(pair.name.clone());
         let mut episode = task.episode(pair)?;
         episode.seed = episode.seed.wrapping_add(args.seed);
-        let record = run_episode(task.as_ref(), planner.as_mut(), &episode, Some(steps))
-            .with_context(|| format!("pair `{}`", pair.name))?;
+        let kept = episodes.join(format!(
+            "{}-seed{}-steps{steps}.json",
+            pair.name, episode.seed
+        ));
+        let record = match std::fs::read(&kept)
+            .ok()
+            .and_then(|b| serde_json::from_slice::<EpisodeRecord>(&b).ok())
+        {
+            Some(record) if record.goal == episode.goal => record,
+            _ => {
+                let record = run_episode(task.as_ref(), planner.as_mut(), &episode, Some(steps))
+                    .with_context(|| format!("pair `{}`", pair.name))?;
+                report::atomic_write(&kept, &serde_json::to_vec(&record)?)?;
+                record
+            }
+        };
         bar.inc(steps as u64);
         // `println` through the bar, so that lines show without a terminal too.
         let checks = record.outcome.as_ref().map_or(String::new(), |outcome| {
@@ -105,9 +128,6 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         records.push(record);
     }
     bar.finish_and_clear();
-    let out = args.out.clone().unwrap_or_else(|| {
-        Path::new("runs/eval").join(format!("{}-{}", task.name(), planner.name()))
-    });
     let scores: Vec<f64> = records.iter().map(EpisodeRecord::min_distance_cm).collect();
     let (mean, std) = mean_std(&scores);
     report::write(&out, task.name(), planner.name(), &records)

@@ -105,7 +105,8 @@ pub fn write(out: &Path, task: &str, method: &str, records: &[EpisodeRecord]) ->
     atomic_write(&out.join("plot.svg"), svg.as_bytes())
 }
 
-fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
+/// Writes `bytes` to `path` through a temporary name.
+pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     let partial = path.with_extension("partial");
     std::fs::write(&partial, bytes)?;
     std::fs::rename(&partial, path)?;

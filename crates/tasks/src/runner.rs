@@ -10,7 +10,7 @@ use crate::planner::Planner;
 use crate::task::{Episode, Outcome, Task};
 
 /// What happened in one episode.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeRecord {
     /// The pair's name.
     pub name: String,

@@ -38,7 +38,7 @@ pub struct Aabb {
 }
 
 /// One success check of an episode: what was measured and whether it passed.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Check {
     /// What is checked, with its unit (for example `hinge from closed (deg)`).
     pub name: String,
@@ -49,7 +49,7 @@ pub struct Check {
 }
 
 /// The task-specific success of an episode: every check must pass.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Outcome {
     /// The checks.
     pub checks: Vec<Check>,
