@@ -1,0 +1,156 @@
+//! Checkpoints: a folder with `tensors.safetensors` (weights, optimiser moments, normaliser:
+//! f32, by name) and `checkpoint.toml` (format version, model kind, training step and the
+//! model's own config as a `[config]` table). Each file is written to a temporary name and
+//! renamed into place, the tensors first, so that a folder whose TOML exists is complete.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use candle_core::{DType, Device, Tensor};
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+
+use crate::error::{NnError, Result};
+
+/// The format version this build writes and reads.
+pub const CHECKPOINT_VERSION: i64 = 1;
+
+/// A loaded checkpoint.
+#[derive(Debug)]
+pub struct Checkpoint {
+    /// The training step it was taken at.
+    pub step: u64,
+    /// The model's config, as TOML text (parse it with the model's config type).
+    pub config: toml::Table,
+    /// The tensors by name.
+    pub tensors: BTreeMap<String, Tensor>,
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> NnError + '_ {
+    move |source| NnError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
+    let partial = path.with_extension("partial");
+    std::fs::write(&partial, bytes).map_err(io(&partial))?;
+    std::fs::rename(&partial, path).map_err(io(path))
+}
+
+/// Saves `tensors` and `config` of a model of `kind` at `step` into the folder `dir`.
+pub fn save(
+    dir: &Path,
+    kind: &str,
+    step: u64,
+    config: toml::Table,
+    tensors: &[(String, Tensor)],
+) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let data = tensors
+        .iter()
+        .map(|(name, t)| {
+            let values = t.to_dtype(DType::F32)?.flatten_all()?.to_vec1::<f32>()?;
+            Ok((
+                name.clone(),
+                t.dims().to_vec(),
+                values
+                    .iter()
+                    .flat_map(|x| x.to_le_bytes())
+                    .collect::<Vec<u8>>(),
+            ))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let views = data
+        .iter()
+        .map(|(name, shape, bytes)| {
+            TensorView::new(Dtype::F32, shape.clone(), bytes).map(|v| (name.clone(), v))
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|err| problem(dir, format!("cannot lay out tensors: {err}")))?;
+    let bytes = safetensors::serialize(views, None).map_err(|err| problem(dir, err.to_string()))?;
+    atomic_write(&dir.join("tensors.safetensors"), &bytes)?;
+    let mut header = toml::Table::new();
+    header.insert("format_version".into(), CHECKPOINT_VERSION.into());
+    header.insert("kind".into(), kind.into());
+    header.insert("step".into(), (step as i64).into());
+    header.insert("config".into(), toml::Value::Table(config));
+    atomic_write(
+        &dir.join("checkpoint.toml"),
+        toml::to_string(&header)
+            .expect("tables serialise")
+            .as_bytes(),
+    )
+}
+
+/// Loads the checkpoint in `dir`, checking its version and that it holds a model of `kind`.
+pub fn load(dir: &Path, kind: &str, device: &Device) -> Result<Checkpoint> {
+    let toml_path = dir.join("checkpoint.toml");
+    let text = std::fs::read_to_string(&toml_path).map_err(io(&toml_path))?;
+    let mut header: toml::Table =
+        toml::from_str(&text).map_err(|err| problem(&toml_path, err.to_string()))?;
+    let version = header
+        .get("format_version")
+        .and_then(toml::Value::as_integer);
+    if version != Some(CHECKPOINT_VERSION) {
+        return Err(problem(
+            &toml_path,
+            format!("format version {version:?}; this build reads {CHECKPOINT_VERSION}"),
+        ));
+    }
+    let found = header
+        .get("kind")
+        .and_then(toml::Value::as_str)
+        .unwrap_or("");
+    if found != kind {
+        return Err(problem(
+            &toml_path,
+            format!("a `{found}` checkpoint, not `{kind}`"),
+        ));
+    }
+    let step = header
+        .get("step")
+        .and_then(toml::Value::as_integer)
+        .filter(|s| *s >= 0);
+    let step = step.ok_or_else(|| problem(&toml_path, "no valid `step`".into()))? as u64;
+    let Some(toml::Value::Table(config)) = header.remove("config") else {
+        return Err(problem(&toml_path, "no `[config]` table".into()));
+    };
+    let tensor_path = dir.join("tensors.safetensors");
+    let bytes = std::fs::read(&tensor_path).map_err(io(&tensor_path))?;
+    let file = SafeTensors::deserialize(&bytes)
+        .map_err(|err| problem(&tensor_path, format!("not a safetensors file: {err}")))?;
+    let mut tensors = BTreeMap::new();
+    for (name, view) in file.tensors() {
+        if view.dtype() != Dtype::F32 {
+            return Err(problem(
+                &tensor_path,
+                format!("tensor `{name}` is {:?}, expected F32", view.dtype()),
+            ));
+        }
+        let values: Vec<f32> = view
+            .data()
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        if let Some(i) = values.iter().position(|x| !x.is_finite()) {
+            return Err(problem(
+                &tensor_path,
+                format!("tensor `{name}` holds a non-finite value at {i}"),
+            ));
+        }
+        tensors.insert(name, Tensor::from_vec(values, view.shape(), device)?);
+    }
+    Ok(Checkpoint {
+        step,
+        config,
+        tensors,
+    })
+}
+
+fn problem(path: &Path, problem: String) -> NnError {
+    NnError::Checkpoint {
+        path: PathBuf::from(path),
+        problem,
+    }
+}

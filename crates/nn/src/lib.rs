@@ -1,0 +1,43 @@
+//! Network plumbing shared by the subgoal diffuser and the reachability model, on candle's
+//! CPU backend, written for determinism and exact resumption:
+//!
+//! - [`Params`]: named parameters initialised from a seeded stream (candle's CPU generator
+//!   cannot be seeded), in name order;
+//! - [`AdamW`]: with explicit weight decay and saveable moments;
+//! - [`Normalizer`]: per-feature statistics stored with the model;
+//! - [`checkpoint`]: safetensors + TOML with a format version, written atomically;
+//! - [`mish`]: a Mish whose gradient stays finite for large inputs.
+//!
+//! ```
+//! use candle_core::{Device, Tensor};
+//! use subdiff_nn::{AdamW, AdamWConfig, Params};
+//!
+//! // Fit y = 2x with one weight.
+//! let device = Device::Cpu;
+//! let mut params = Params::new(0, &device);
+//! let w = params.uniform("w", &[1], 0.1)?;
+//! let mut adam = AdamW::new(AdamWConfig { learning_rate: 0.05, ..Default::default() }, &params)?;
+//! let x = Tensor::new(&[1.0f32, 2.0, 3.0], &device)?;
+//! for _ in 0..300 {
+//!     let loss = (x.broadcast_mul(params.get("w").unwrap().as_tensor())? - (&x * 2.0)?)?.sqr()?.mean_all()?;
+//!     adam.step(&params, &loss.backward()?)?;
+//! }
+//! let fitted = params.get("w").unwrap().as_tensor().to_vec1::<f32>()?[0];
+//! assert!((fitted - 2.0).abs() < 1e-2, "{fitted}");
+//! # let _ = w;
+//! # Ok::<(), subdiff_nn::NnError>(())
+//! ```
+#![warn(missing_docs)]
+
+mod activation;
+mod adamw;
+pub mod checkpoint;
+mod error;
+mod normalizer;
+mod params;
+
+pub use activation::mish;
+pub use adamw::{AdamW, AdamWConfig};
+pub use error::{NnError, Result};
+pub use normalizer::Normalizer;
+pub use params::Params;

@@ -1,0 +1,87 @@
+//! `Params`: named trainable tensors, created from a seeded stream (candle's CPU generator
+//! cannot be seeded) and kept in name order (so that optimiser state and EMA weights pair by
+//! name, and files come out the same).
+
+use std::collections::BTreeMap;
+
+use candle_core::{DType, Device, Tensor, Var};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::Result;
+
+/// Named parameters and the seeded stream that initialises them.
+pub struct Params {
+    vars: BTreeMap<String, Var>,
+    rng: ChaCha8Rng,
+    device: Device,
+}
+
+impl Params {
+    /// An empty store whose initialisations draw from `seed`.
+    pub fn new(seed: u64, device: &Device) -> Self {
+        Self {
+            vars: BTreeMap::new(),
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            device: device.clone(),
+        }
+    }
+
+    /// A new parameter `name` of `shape`, uniform in ±`bound` (f32).
+    pub fn uniform(&mut self, name: &str, shape: &[usize], bound: f64) -> Result<Tensor> {
+        let count: usize = shape.iter().product();
+        let values: Vec<f32> = (0..count)
+            .map(|_| self.rng.random_range(-bound..=bound) as f32)
+            .collect();
+        self.insert(name, Tensor::from_vec(values, shape, &self.device)?)
+    }
+
+    /// A new parameter `name` filled with `value`.
+    pub fn constant(&mut self, name: &str, shape: &[usize], value: f32) -> Result<Tensor> {
+        self.insert(name, Tensor::full(value, shape, &self.device)?)
+    }
+
+    /// The weight `[out, in]` and bias `[out]` of a linear layer, initialised like PyTorch's
+    /// (uniform in ±1/√in).
+    pub fn linear(
+        &mut self,
+        name: &str,
+        inputs: usize,
+        outputs: usize,
+    ) -> Result<(Tensor, Tensor)> {
+        let bound = 1.0 / (inputs as f64).sqrt();
+        let weight = self.uniform(&format!("{name}.weight"), &[outputs, inputs], bound)?;
+        let bias = self.uniform(&format!("{name}.bias"), &[outputs], bound)?;
+        Ok((weight, bias))
+    }
+
+    fn insert(&mut self, name: &str, tensor: Tensor) -> Result<Tensor> {
+        let var = Var::from_tensor(&tensor.to_dtype(DType::F32)?)?;
+        let view = var.as_tensor().clone();
+        assert!(
+            self.vars.insert(name.to_string(), var).is_none(),
+            "parameter {name} defined twice"
+        );
+        Ok(view)
+    }
+
+    /// The parameters in name order.
+    pub fn vars(&self) -> impl Iterator<Item = (&str, &Var)> {
+        self.vars.iter().map(|(n, v)| (n.as_str(), v))
+    }
+
+    /// The parameter `name`.
+    pub fn get(&self, name: &str) -> Option<&Var> {
+        self.vars.get(name)
+    }
+
+    /// The number of scalar parameters.
+    pub fn count(&self) -> usize {
+        self.vars.values().map(|v| v.as_tensor().elem_count()).sum()
+    }
+
+    /// The device the parameters live on.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+}

@@ -1,0 +1,152 @@
+//! Mish, AdamW resumption, checkpoints and normalisers.
+
+use candle_core::{Device, Tensor, Var};
+use subdiff_nn::{AdamW, AdamWConfig, NnError, Normalizer, Params, checkpoint, mish};
+
+#[test]
+fn mish_matches_its_definition_and_keeps_finite_gradients_for_large_inputs() {
+    let device = Device::Cpu;
+    let xs = [-100.0f32, -5.0, -0.5, 0.0, 0.7, 3.0, 100.0];
+    let x = Var::from_slice(&xs, xs.len(), &device).unwrap();
+    let y = mish(x.as_tensor()).unwrap();
+    for (&x, y) in xs.iter().zip(y.to_vec1::<f32>().unwrap()) {
+        let expected = x as f64 * (x as f64).exp().ln_1p().tanh();
+        assert!(
+            (y as f64 - expected).abs() < 1e-5,
+            "mish({x}) = {y}, expected {expected}"
+        );
+    }
+    let grads = y.sum_all().unwrap().backward().unwrap();
+    let g = grads.get(x.as_tensor()).unwrap().to_vec1::<f32>().unwrap();
+    assert!(g.iter().all(|v| v.is_finite()), "{g:?}");
+    assert!((g[6] - 1.0).abs() < 1e-5 && g[0].abs() < 1e-5, "{g:?}");
+}
+
+/// A small least-squares problem; returns the parameters after `steps` AdamW steps.
+fn fit(params: &Params, adam: &mut AdamW, steps: usize) {
+    let device = Device::Cpu;
+    let x = Tensor::new(&[[1.0f32, 2.0], [3.0, -1.0], [0.5, 0.5]], &device).unwrap();
+    let y = Tensor::new(&[[1.0f32], [-2.0], [0.3]], &device).unwrap();
+    for _ in 0..steps {
+        let w = params.get("w").unwrap().as_tensor();
+        let loss = (x.matmul(w).unwrap() - &y)
+            .unwrap()
+            .sqr()
+            .unwrap()
+            .mean_all()
+            .unwrap();
+        adam.step(params, &loss.backward().unwrap()).unwrap();
+    }
+}
+
+fn values(params: &Params) -> Vec<f32> {
+    params
+        .get("w")
+        .unwrap()
+        .as_tensor()
+        .flatten_all()
+        .unwrap()
+        .to_vec1()
+        .unwrap()
+}
+
+#[test]
+fn a_resumed_optimiser_continues_exactly_and_checkpoints_round_trip() {
+    let device = Device::Cpu;
+    let config = AdamWConfig {
+        learning_rate: 0.01,
+        weight_decay: 0.1,
+        ..Default::default()
+    };
+    let fresh = || {
+        let mut params = Params::new(9, &device);
+        params.uniform("w", &[2, 1], 0.5).unwrap();
+        params
+    };
+    let whole = fresh();
+    let mut adam = AdamW::new(config.clone(), &whole).unwrap();
+    fit(&whole, &mut adam, 20);
+
+    // 10 steps, a checkpoint, then a new process's worth of objects for the other 10.
+    let first = fresh();
+    let mut adam = AdamW::new(config.clone(), &first).unwrap();
+    fit(&first, &mut adam, 10);
+    let dir = tempfile::tempdir().unwrap();
+    let mut tensors: Vec<(String, Tensor)> = first
+        .vars()
+        .map(|(n, v)| (n.to_string(), v.as_tensor().clone()))
+        .collect();
+    tensors.extend(adam.state());
+    let mut config_table = toml::Table::new();
+    config_table.insert("width".into(), 3.into());
+    checkpoint::save(
+        dir.path(),
+        "toy",
+        adam.steps(),
+        config_table.clone(),
+        &tensors,
+    )
+    .unwrap();
+
+    let loaded = checkpoint::load(dir.path(), "toy", &device).unwrap();
+    assert_eq!((loaded.step, &loaded.config), (10, &config_table));
+    let second = fresh();
+    second.get("w").unwrap().set(&loaded.tensors["w"]).unwrap();
+    let mut resumed = AdamW::new(config, &second).unwrap();
+    resumed.restore(loaded.step, &loaded.tensors).unwrap();
+    fit(&second, &mut resumed, 10);
+    assert_eq!(values(&second), values(&whole));
+    assert_ne!(values(&fresh()), values(&whole));
+}
+
+#[test]
+fn bad_checkpoints_name_the_file_and_the_problem() {
+    let device = Device::Cpu;
+    let dir = tempfile::tempdir().unwrap();
+    let t = Tensor::new(&[1.0f32, 2.0], &device).unwrap();
+    checkpoint::save(dir.path(), "toy", 3, toml::Table::new(), &[("a".into(), t)]).unwrap();
+    let err = checkpoint::load(dir.path(), "diffuser", &device).unwrap_err();
+    assert!(
+        err.to_string()
+            .ends_with("a `toy` checkpoint, not `diffuser`"),
+        "{err}"
+    );
+
+    let toml_path = dir.path().join("checkpoint.toml");
+    let text = std::fs::read_to_string(&toml_path)
+        .unwrap()
+        .replace("format_version = 1", "format_version = 7");
+    std::fs::write(&toml_path, text).unwrap();
+    let err = checkpoint::load(dir.path(), "toy", &device).unwrap_err();
+    assert!(
+        matches!(&err, NnError::Checkpoint { path, .. } if path == &toml_path),
+        "{err}"
+    );
+    assert!(err.to_string().contains("format version Some(7)"), "{err}");
+
+    checkpoint::save(dir.path(), "toy", 3, toml::Table::new(), &[]).unwrap();
+    std::fs::write(dir.path().join("tensors.safetensors"), b"garbage").unwrap();
+    let err = checkpoint::load(dir.path(), "toy", &device).unwrap_err();
+    assert!(err.to_string().contains("not a safetensors file"), "{err}");
+    let missing = checkpoint::load(&dir.path().join("nowhere"), "toy", &device).unwrap_err();
+    assert!(matches!(missing, NnError::Io { .. }));
+}
+
+#[test]
+fn the_normalizer_standardises_each_feature() {
+    let rows: Vec<[f32; 2]> = vec![[1.0, 10.0], [3.0, 10.0], [5.0, 10.0]];
+    let norm = Normalizer::fit(rows.iter().map(|r| r.as_slice()), 2, 1e-3);
+    let x = Tensor::new(&[[3.0f32, 10.0], [5.0, 10.0]], &Device::Cpu).unwrap();
+    let z = norm.normalize(&x).unwrap().to_vec2::<f32>().unwrap();
+    assert!(
+        (z[0][0]).abs() < 1e-6 && (z[1][0] - 1.2247449).abs() < 1e-5,
+        "{z:?}"
+    );
+    assert_eq!(z[0][1], 0.0); // a constant feature: std floored, no division by zero
+    let back = norm
+        .denormalize(&norm.normalize(&x).unwrap())
+        .unwrap()
+        .to_vec2::<f32>()
+        .unwrap();
+    assert!((back[1][0] - 5.0).abs() < 1e-5);
+}
