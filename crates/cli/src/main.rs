@@ -6,6 +6,7 @@ mod demo;
 mod eval;
 mod report;
 mod testset;
+mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -29,6 +30,8 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Run a method on a task's test pairs and report the paper's metric.
     Eval(eval::EvalArgs),
+    /// Train the reachability model on a dataset (resumes a run in the same folder).
+    Train(train::TrainArgs),
     /// Regenerate a task's test pairs by simulation.
     Testset(testset::TestSetArgs),
 }
@@ -42,6 +45,7 @@ fn main() {
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Testset(args) => testset::run(&args),
+        Command::Train(args) => train::run(&args),
     };
     if let Err(err) = result {
         eprintln!("error: {err:#}");

@@ -10,7 +10,9 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::error::Result;
 
-/// Named parameters and the seeded stream that initialises them.
+/// Named parameters and the seeded stream that initialises them. Cloning shares the
+/// parameters (candle variables are reference-counted).
+#[derive(Clone)]
 pub struct Params {
     vars: BTreeMap<String, Var>,
     rng: ChaCha8Rng,

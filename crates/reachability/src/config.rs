@@ -1,0 +1,90 @@
+//! `ReachabilityConfig`: the classifier, its training and its evaluation.
+
+use serde::{Deserialize, Serialize};
+use subdiff_nn::AdamWConfig;
+
+/// Parameters of the reachability model; the paper's where it gives them (40 bins).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReachabilityConfig {
+    /// Travel-time bins: bin j (0-based) means j + 1 steps, the last one that many or more
+    /// (paper: 40).
+    pub bins: usize,
+    /// Width of the hidden layers.
+    pub hidden: usize,
+    /// Hidden layers (Linear + Mish), at least 1.
+    pub layers: usize,
+    /// α, the soft-minimum's temperature, in steps: d̂ = −α log Σₖ p(k) e^{−k/α}. Lower
+    /// approaches the smallest likely travel time; higher, the mean. Default 8, chosen by
+    /// validation on the rope dataset (`docs/results.md`; `subdiff train` prints the sweep).
+    pub temperature: f64,
+    /// Training pairs are at most this many steps apart (the rest of a trajectory beyond is
+    /// rarely informative); pairs of `bins` steps or more train the last bin.
+    pub max_gap: usize,
+    /// Fraction of pairs whose second state comes from another trajectory, labelled with the
+    /// last bin (a deviation from the paper; 0 turns it off).
+    pub negative_fraction: f64,
+    /// Pairs per training step.
+    pub batch_size: usize,
+    /// Training steps.
+    pub steps: usize,
+    /// The optimiser.
+    pub optimizer: AdamWConfig,
+    /// Every `holdout_every`-th trajectory (by index) is held out for evaluation.
+    pub holdout_every: usize,
+    /// The MPC horizon H of the reachable decision d̂ < H, steps (paper: 10).
+    pub horizon: f64,
+    /// Seed of the initialisation and of the training pairs.
+    pub seed: u64,
+}
+
+impl Default for ReachabilityConfig {
+    fn default() -> Self {
+        Self {
+            bins: 40,
+            hidden: 256,
+            layers: 3,
+            temperature: 8.0,
+            max_gap: 60,
+            negative_fraction: 0.0,
+            batch_size: 256,
+            steps: 4000,
+            optimizer: AdamWConfig::default(),
+            holdout_every: 10,
+            horizon: 10.0,
+            seed: 0,
+        }
+    }
+}
+
+impl ReachabilityConfig {
+    /// Checks the fields.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.bins < 2
+            || self.hidden == 0
+            || self.layers == 0
+            || self.batch_size == 0
+            || self.max_gap == 0
+        {
+            return Err(
+                "bins (>= 2), hidden, layers, batch_size and max_gap must be positive".into(),
+            );
+        }
+        if !(self.temperature.is_finite() && self.temperature > 0.0) {
+            return Err(format!(
+                "temperature must be positive, got {}",
+                self.temperature
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.negative_fraction) {
+            return Err(format!(
+                "negative_fraction must be in [0, 1], got {}",
+                self.negative_fraction
+            ));
+        }
+        if self.holdout_every < 2 {
+            return Err("holdout_every must be at least 2".into());
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,76 @@
+//! Evaluation on held-out trajectories (the targets).
+//!
+//! For pairs under `bins` steps apart on held-out trajectories: the mean absolute error of d̂
+//! against the steps apart, beside that of the best constant predictor (the median); and the
+//! precision and recall of the decision d̂ < H against "fewer than H steps apart".
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use subdiff_dataset::Dataset;
+
+use crate::error::Result;
+use crate::model::ReachabilityModel;
+use crate::pairs::{evaluation_pairs, split};
+
+/// The evaluation's figures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// Pairs evaluated.
+    pub pairs: usize,
+    /// MAE of d̂ against the steps apart, steps.
+    pub mae: f64,
+    /// MAE of the best constant predictor (the median steps apart), steps.
+    pub constant_mae: f64,
+    /// Precision of d̂ < H.
+    pub precision: f64,
+    /// Recall of d̂ < H.
+    pub recall: f64,
+}
+
+impl Evaluation {
+    /// 1 − MAE / constant MAE: how much better than a constant (target ≥ 0.3).
+    pub fn improvement(&self) -> f64 {
+        1.0 - self.mae / self.constant_mae
+    }
+}
+
+/// Evaluates `model` on `count` pairs of the held-out trajectories of `dataset`.
+pub fn evaluate(
+    model: &ReachabilityModel,
+    dataset: &Dataset,
+    count: usize,
+    seed: u64,
+) -> Result<Evaluation> {
+    let config = model.config();
+    let ids = split(dataset, config.holdout_every, true);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let batch = evaluation_pairs(dataset, &ids, count, config.bins, &mut rng);
+    let predicted = model.distance(&batch.a, &batch.b)?;
+    let truth: Vec<f64> = batch.labels.iter().map(|&g| f64::from(g)).collect();
+    let mae = predicted
+        .iter()
+        .zip(&truth)
+        .map(|(p, t)| (f64::from(*p) - t).abs())
+        .sum::<f64>()
+        / truth.len() as f64;
+    let mut sorted = truth.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let constant_mae = truth.iter().map(|t| (t - median).abs()).sum::<f64>() / truth.len() as f64;
+    let (mut tp, mut fp, mut fn_) = (0usize, 0usize, 0usize);
+    for (p, t) in predicted.iter().zip(&truth) {
+        match (f64::from(*p) < config.horizon, *t < config.horizon) {
+            (true, true) => tp += 1,
+            (true, false) => fp += 1,
+            (false, true) => fn_ += 1,
+            (false, false) => {}
+        }
+    }
+    Ok(Evaluation {
+        pairs: truth.len(),
+        mae,
+        constant_mae,
+        precision: tp as f64 / (tp + fp).max(1) as f64,
+        recall: tp as f64 / (tp + fn_).max(1) as f64,
+    })
+}

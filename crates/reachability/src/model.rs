@@ -1,0 +1,143 @@
+//! `ReachabilityModel`: p_ψ(k | o_a, o_b) over the travel-time bins, and the soft-minimum
+//! distance d̂(o_a, o_b) = −α log Σₖ p_ψ(k | o_a, o_b) e^{−k/α} (the paper's Adaptive Subgoal
+//! Resolution section), in control steps.
+//!
+//! The input is the normalised pair and their difference, `[o_a, o_b, o_b − o_a]` (3D values
+//! for states of D = K × 3 coordinates); hidden layers are Linear + Mish; the output is one
+//! logit per bin.
+
+use candle_core::{D, Device, Tensor};
+use subdiff_nn::{Normalizer, Params, mish};
+
+use crate::config::ReachabilityConfig;
+use crate::error::{ReachabilityError, Result};
+
+/// The travel-time classifier.
+pub struct ReachabilityModel {
+    config: ReachabilityConfig,
+    params: Params,
+    layers: Vec<(Tensor, Tensor)>,
+    normalizer: Normalizer,
+}
+
+impl ReachabilityModel {
+    /// A freshly initialised model (from `config.seed`) for states normalised by `normalizer`.
+    pub fn new(
+        config: &ReachabilityConfig,
+        normalizer: Normalizer,
+        device: &Device,
+    ) -> Result<Self> {
+        config.validate().map_err(ReachabilityError::Config)?;
+        let mut params = Params::new(config.seed, device);
+        let mut layers = Vec::new();
+        let mut width = 3 * normalizer.dim();
+        for i in 0..config.layers {
+            layers.push(params.linear(&format!("hidden{i}"), width, config.hidden)?);
+            width = config.hidden;
+        }
+        layers.push(params.linear("logits", width, config.bins)?);
+        Ok(Self {
+            config: config.clone(),
+            params,
+            layers,
+            normalizer,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ReachabilityConfig {
+        &self.config
+    }
+
+    /// The trainable parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The state normaliser.
+    pub fn normalizer(&self) -> &Normalizer {
+        &self.normalizer
+    }
+
+    /// The same model with the soft minimum at temperature `temperature` (α, steps): to
+    /// choose α by validation without retraining.
+    pub fn with_temperature(&self, temperature: f64) -> Self {
+        let mut config = self.config.clone();
+        config.temperature = temperature;
+        Self {
+            config,
+            params: self.params.clone(),
+            layers: self.layers.clone(),
+            normalizer: self.normalizer.clone(),
+        }
+    }
+
+    pub(crate) fn set_normalizer(&mut self, normalizer: Normalizer) {
+        self.normalizer = normalizer;
+    }
+
+    /// D, the state size.
+    pub fn state_dim(&self) -> usize {
+        self.normalizer.dim()
+    }
+
+    /// Logits `[N, bins]` for the pairs `a`, `b` (`[N, D]` each, metres).
+    pub fn logits(&self, a: &Tensor, b: &Tensor) -> Result<Tensor> {
+        let (na, nb) = (self.normalizer.normalize(a)?, self.normalizer.normalize(b)?);
+        let difference = (&nb - &na)?;
+        let mut x = Tensor::cat(&[&na, &nb, &difference], 1)?;
+        let last = self.layers.len() - 1;
+        for (i, (w, bias)) in self.layers.iter().enumerate() {
+            x = x.matmul(&w.t()?)?.broadcast_add(bias)?;
+            if i < last {
+                x = mish(&x)?;
+            }
+        }
+        Ok(x)
+    }
+
+    /// d̂ for each pair, in steps. `a` and `b` hold N states of D values each (metres).
+    pub fn distance(&self, a: &[f32], b: &[f32]) -> Result<Vec<f32>> {
+        let dim = self.state_dim();
+        if a.len() != b.len() || !a.len().is_multiple_of(dim) {
+            return Err(ReachabilityError::Mismatch(format!(
+                "pairs of {} and {} values for states of {dim}",
+                a.len(),
+                b.len()
+            )));
+        }
+        let n = a.len() / dim;
+        let device = self.params.device();
+        let a = Tensor::from_slice(a, (n, dim), device)?;
+        let b = Tensor::from_slice(b, (n, dim), device)?;
+        let log_p = candle_nn::ops::log_softmax(&self.logits(&a, &b)?, D::Minus1)?;
+        Ok(soft_min(&log_p, self.config.temperature)?.to_vec1::<f32>()?)
+    }
+
+    /// Whether each pair is reachable within the MPC horizon: d̂ < `horizon`.
+    pub fn reachable(&self, a: &[f32], b: &[f32], horizon: f64) -> Result<Vec<bool>> {
+        Ok(self
+            .distance(a, b)?
+            .into_iter()
+            .map(|d| f64::from(d) < horizon)
+            .collect())
+    }
+}
+
+/// −α log Σₖ exp(log p(k) − k/α) over the last axis of `log_p` (`[N, bins]`), bin j meaning
+/// j + 1 steps: a log-sum-exp, stable for any α.
+pub fn soft_min(log_p: &Tensor, temperature: f64) -> Result<Tensor> {
+    let bins = log_p.dim(D::Minus1)?;
+    let steps: Vec<f32> = (1..=bins)
+        .map(|k| -(k as f64 / temperature) as f32)
+        .collect();
+    let shifted = log_p.broadcast_add(&Tensor::new(steps.as_slice(), log_p.device())?)?;
+    let max = shifted.max_keepdim(D::Minus1)?;
+    let lse = (shifted
+        .broadcast_sub(&max)?
+        .exp()?
+        .sum_keepdim(D::Minus1)?
+        .log()?
+        + &max)?;
+    Ok((lse.squeeze(D::Minus1)? * -temperature)?)
+}

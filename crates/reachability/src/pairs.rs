@@ -1,0 +1,94 @@
+//! Training and evaluation pairs from the offline dataset.
+//!
+//! A training pair takes a trajectory, a state t, and a state t + g of its future with the
+//! gap g uniform in 1…min(max_gap, T − t); its label is the bin of g (g − 1, clipped to the
+//! last bin). With `negative_fraction` > 0, that fraction of pairs takes instead a random
+//! state of another trajectory, labelled with the last bin.
+
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use subdiff_dataset::Dataset;
+
+/// A batch of pairs: states `[N, D]` flattened, and labels `[N]`.
+pub struct PairBatch {
+    /// The first states.
+    pub a: Vec<f32>,
+    /// The second states.
+    pub b: Vec<f32>,
+    /// The bins (training) or the steps apart (evaluation).
+    pub labels: Vec<u32>,
+}
+
+/// The trajectory indices used for training (all but every `holdout_every`-th) or for
+/// evaluation (those).
+pub fn split(dataset: &Dataset, holdout_every: usize, held_out: bool) -> Vec<usize> {
+    (0..dataset.len())
+        .filter(|i| (i % holdout_every == holdout_every - 1) == held_out)
+        .collect()
+}
+
+/// Samples `count` training pairs from the trajectories `ids`.
+pub fn training_pairs(
+    dataset: &Dataset,
+    ids: &[usize],
+    count: usize,
+    bins: usize,
+    max_gap: usize,
+    negative_fraction: f64,
+    rng: &mut ChaCha8Rng,
+) -> PairBatch {
+    let horizon = dataset.horizon();
+    let mut batch = PairBatch {
+        a: Vec::new(),
+        b: Vec::new(),
+        labels: Vec::new(),
+    };
+    for _ in 0..count {
+        let i = ids[rng.random_range(0..ids.len())];
+        let t = rng.random_range(0..horizon);
+        batch.a.extend_from_slice(dataset.state(i, t));
+        if ids.len() > 1 && rng.random_bool(negative_fraction) {
+            let other = loop {
+                let j = ids[rng.random_range(0..ids.len())];
+                if j != i {
+                    break j;
+                }
+            };
+            batch
+                .b
+                .extend_from_slice(dataset.state(other, rng.random_range(0..=horizon)));
+            batch.labels.push(bins as u32 - 1);
+        } else {
+            let gap = rng.random_range(1..=max_gap.min(horizon - t));
+            batch.b.extend_from_slice(dataset.state(i, t + gap));
+            batch.labels.push((gap.min(bins) - 1) as u32);
+        }
+    }
+    batch
+}
+
+/// Samples `count` evaluation pairs under `bins` steps apart from the trajectories `ids`;
+/// the labels are the steps apart.
+pub fn evaluation_pairs(
+    dataset: &Dataset,
+    ids: &[usize],
+    count: usize,
+    bins: usize,
+    rng: &mut ChaCha8Rng,
+) -> PairBatch {
+    let horizon = dataset.horizon();
+    let mut batch = PairBatch {
+        a: Vec::new(),
+        b: Vec::new(),
+        labels: Vec::new(),
+    };
+    for _ in 0..count {
+        let i = ids[rng.random_range(0..ids.len())];
+        let gap = rng.random_range(1..bins.min(horizon + 1));
+        let t = rng.random_range(0..=horizon - gap);
+        batch.a.extend_from_slice(dataset.state(i, t));
+        batch.b.extend_from_slice(dataset.state(i, t + gap));
+        batch.labels.push(gap as u32);
+    }
+    batch
+}

@@ -1,0 +1,155 @@
+//! Training the classifier with cross-entropy, checkpoints and exact resumption.
+//!
+//! Step s draws its pairs from the stream (seed, s), so a run resumed from a checkpoint of
+//! step s draws what the uninterrupted run would have: same seed, same weights.
+
+use std::path::Path;
+
+use candle_core::{Device, Tensor};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use subdiff_dataset::Dataset;
+use subdiff_nn::{AdamW, Normalizer, checkpoint};
+
+use crate::config::ReachabilityConfig;
+use crate::error::{ReachabilityError, Result};
+use crate::model::ReachabilityModel;
+use crate::pairs::{split, training_pairs};
+
+/// The checkpoint kind.
+pub const KIND: &str = "reachability";
+
+/// A model being trained on a dataset.
+pub struct Trainer<'a> {
+    model: ReachabilityModel,
+    optimizer: AdamW,
+    dataset: &'a Dataset,
+    train_ids: Vec<usize>,
+}
+
+impl<'a> Trainer<'a> {
+    /// A fresh model with its normaliser fit on the training trajectories of `dataset`.
+    pub fn new(config: &ReachabilityConfig, dataset: &'a Dataset, device: &Device) -> Result<Self> {
+        config.validate().map_err(ReachabilityError::Config)?;
+        let train_ids = split(dataset, config.holdout_every, false);
+        if train_ids.is_empty() || dataset.horizon() < 2 {
+            return Err(ReachabilityError::Mismatch(
+                "the dataset has too few trajectories or steps to train on".into(),
+            ));
+        }
+        let dim = dataset.num_keypoints() * 3;
+        let states = train_ids
+            .iter()
+            .flat_map(|&i| (0..=dataset.horizon()).map(move |t| dataset.state(i, t)));
+        let normalizer = Normalizer::fit(states, dim, 1e-3);
+        let model = ReachabilityModel::new(config, normalizer, device)?;
+        let optimizer = AdamW::new(config.optimizer.clone(), model.params())?;
+        Ok(Self {
+            model,
+            optimizer,
+            dataset,
+            train_ids,
+        })
+    }
+
+    /// Resumes the run saved in `dir` (see [`Trainer::save`]) on `dataset`.
+    pub fn resume(dir: &Path, dataset: &'a Dataset, device: &Device) -> Result<Self> {
+        let saved = checkpoint::load(dir, KIND, device)?;
+        let config: ReachabilityConfig = saved.config.clone().try_into().map_err(|err| {
+            ReachabilityError::Mismatch(format!("{}: config: {err}", dir.display()))
+        })?;
+        let mut trainer = Self::new(&config, dataset, device)?;
+        trainer.load_weights(&saved.tensors, dir)?;
+        trainer
+            .optimizer
+            .restore(saved.step, &saved.tensors)
+            .map_err(|p| ReachabilityError::Mismatch(format!("{}: {p}", dir.display())))?;
+        Ok(trainer)
+    }
+
+    fn load_weights(
+        &mut self,
+        tensors: &std::collections::BTreeMap<String, Tensor>,
+        dir: &Path,
+    ) -> Result<()> {
+        let mismatch = |p: String| ReachabilityError::Mismatch(format!("{}: {p}", dir.display()));
+        for (name, var) in self.model.params().vars() {
+            let saved = tensors
+                .get(name)
+                .ok_or_else(|| mismatch(format!("missing weight `{name}`")))?;
+            if saved.dims() != var.as_tensor().dims() {
+                return Err(mismatch(format!(
+                    "weight `{name}` has shape {:?}, expected {:?}",
+                    saved.dims(),
+                    var.as_tensor().dims()
+                )));
+            }
+            var.set(saved)?;
+        }
+        let (mean, std) = (
+            &tensors.get("normalizer.mean"),
+            &tensors.get("normalizer.std"),
+        );
+        let (Some(mean), Some(std)) = (mean, std) else {
+            return Err(mismatch("missing the normaliser".into()));
+        };
+        self.model
+            .set_normalizer(Normalizer::from_parts(mean.to_vec1()?, std.to_vec1()?));
+        Ok(())
+    }
+
+    /// One optimisation step; returns the batch's cross-entropy.
+    pub fn step(&mut self) -> Result<f32> {
+        let config = self.model.config().clone();
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        rng.set_stream(self.optimizer.steps() + 1);
+        let batch = training_pairs(
+            self.dataset,
+            &self.train_ids,
+            config.batch_size,
+            config.bins,
+            config.max_gap,
+            config.negative_fraction,
+            &mut rng,
+        );
+        let device = self.model.params().device().clone();
+        let dim = self.model.state_dim();
+        let n = batch.labels.len();
+        let a = Tensor::from_vec(batch.a, (n, dim), &device)?;
+        let b = Tensor::from_vec(batch.b, (n, dim), &device)?;
+        let labels = Tensor::from_vec(batch.labels, n, &device)?;
+        let loss = candle_nn::loss::cross_entropy(&self.model.logits(&a, &b)?, &labels)?;
+        self.optimizer
+            .step(self.model.params(), &loss.backward()?)?;
+        Ok(loss.to_scalar::<f32>()?)
+    }
+
+    /// Steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.optimizer.steps()
+    }
+
+    /// The model.
+    pub fn model(&self) -> &ReachabilityModel {
+        &self.model
+    }
+
+    /// Saves weights, optimiser moments, normaliser and config into the folder `dir`.
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        let mut tensors: Vec<(String, Tensor)> = self
+            .model
+            .params()
+            .vars()
+            .map(|(n, v)| (n.to_string(), v.as_tensor().clone()))
+            .collect();
+        tensors.extend(self.optimizer.state());
+        let (mean, std) = self
+            .model
+            .normalizer()
+            .tensors(self.model.params().device())?;
+        tensors.push(("normalizer.mean".into(), mean));
+        tensors.push(("normalizer.std".into(), std));
+        let config = toml::Table::try_from(self.model.config()).expect("configs serialise");
+        Ok(checkpoint::save(dir, KIND, self.steps(), config, &tensors)?)
+    }
+}
