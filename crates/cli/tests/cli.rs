@@ -1,0 +1,126 @@
+//! The `subdiff` binary end to end, at toy sizes: collect, merge, train (and resume), eval,
+//! and one clear error for bad input.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn subdiff(args: &[&str], dir: &Path) -> Output {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    Command::new(env!("CARGO_BIN_EXE_subdiff"))
+        .args(args)
+        .current_dir(root)
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run subdiff in {}: {e}", dir.display()))
+}
+
+fn text(output: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    )
+}
+
+#[test]
+fn collect_merge_train_and_resume_on_a_toy_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).display().to_string();
+    for shard in ["0/2", "1/2"] {
+        let out = path(&format!("shard{}.safetensors", &shard[..1]));
+        let run = subdiff(
+            &[
+                "collect",
+                "--task",
+                "rope",
+                "--episodes",
+                "12",
+                "--steps",
+                "20",
+                "--shard",
+                shard,
+                "--out",
+                &out,
+            ],
+            dir.path(),
+        );
+        assert!(run.status.success(), "{}", text(&run));
+        assert!(text(&run).contains("coverage"), "{}", text(&run));
+    }
+    let merged = path("rope.safetensors");
+    let run = subdiff(
+        &[
+            "merge",
+            "--out",
+            &merged,
+            &path("shard0.safetensors"),
+            &path("shard1.safetensors"),
+        ],
+        dir.path(),
+    );
+    assert!(text(&run).contains("12 trajectories"), "{}", text(&run));
+
+    let run_dir = path("run");
+    let train = [
+        "train",
+        "--task",
+        "rope",
+        "--config",
+        "assets/configs/quick.toml",
+        "--dataset",
+        &merged,
+        "--out",
+        &run_dir,
+    ];
+    let run = subdiff(&train, dir.path());
+    assert!(run.status.success(), "{}", text(&run));
+    assert!(text(&run).contains("precision"), "{}", text(&run));
+    assert!(dir.path().join("run/reachability/checkpoint.toml").exists());
+    assert!(dir.path().join("run/reachability/losses.csv").exists());
+    let again = subdiff(&train, dir.path());
+    assert!(
+        text(&again).contains("resuming") && text(&again).contains("at step 300"),
+        "{}",
+        text(&again)
+    );
+}
+
+#[test]
+fn eval_writes_its_reports_and_bad_input_is_one_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("eval").display().to_string();
+    let run = subdiff(
+        &[
+            "eval", "--task", "rope", "--only", "hairpin", "--steps", "3", "--out", &out,
+        ],
+        dir.path(),
+    );
+    assert!(run.status.success(), "{}", text(&run));
+    for file in ["results.json", "distances.csv", "plot.svg"] {
+        assert!(dir.path().join("eval").join(file).exists(), "{file}");
+    }
+    let csv = std::fs::read_to_string(dir.path().join("eval/distances.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4); // header, start and 3 steps
+
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "task = \"rope\"\npairs = 3\n").unwrap();
+    let run = subdiff(
+        &[
+            "eval",
+            "--task",
+            "rope",
+            "--pairs",
+            &bad.display().to_string(),
+        ],
+        dir.path(),
+    );
+    assert!(!run.status.success());
+    let message = text(&run);
+    assert!(
+        message.starts_with("error: ")
+            && message.contains("bad.toml")
+            && message.contains("expected a sequence")
+            && message.matches("error:").count() == 1,
+        "{message}"
+    );
+}
