@@ -6,7 +6,9 @@
 //! - [`AdamW`]: with explicit weight decay and saveable moments;
 //! - [`Normalizer`]: per-feature statistics stored with the model;
 //! - [`checkpoint`]: safetensors + TOML with a format version, written atomically;
-//! - [`mish`]: a Mish whose gradient stays finite for large inputs.
+//! - [`mish`]: a Mish whose gradient stays finite for large inputs;
+//! - [`conv1d`]: a 1-D convolution with correct kernel gradients for batches (candle 0.11's
+//!   CPU `conv1d` gets them wrong when the batch has more than one chain).
 //!
 //! ```
 //! use candle_core::{Device, Tensor};
@@ -32,12 +34,14 @@
 mod activation;
 mod adamw;
 pub mod checkpoint;
+mod conv;
 mod error;
 mod normalizer;
 mod params;
 
 pub use activation::mish;
 pub use adamw::{AdamW, AdamWConfig};
+pub use conv::conv1d;
 pub use error::{NnError, Result};
 pub use normalizer::Normalizer;
 pub use params::Params;

@@ -150,3 +150,67 @@ fn the_normalizer_standardises_each_feature() {
         .unwrap();
     assert!((back[1][0] - 5.0).abs() < 1e-5);
 }
+
+#[test]
+fn conv1d_matches_candle_forward_and_finite_differences_backward_for_batches() {
+    let device = Device::Cpu;
+    let mut p = Params::new(4, &device);
+    let x = p.uniform("x", &[3, 5, 7], 1.0).unwrap();
+    let w = p.uniform("w", &[8, 5, 3], 0.5).unwrap();
+    let b = p.uniform("b", &[8], 0.5).unwrap();
+    let probe = p.uniform("probe", &[3, 8, 7], 1.0).unwrap();
+    let ours = subdiff_nn::conv1d(&x, &w, Some(&b), 1).unwrap();
+    let candle = x
+        .conv1d(&w, 1, 1, 1, 1)
+        .unwrap()
+        .broadcast_add(&b.reshape((1, 8, 1)).unwrap())
+        .unwrap();
+    let gap = (&ours - &candle)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .max_all()
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap();
+    assert!(gap < 1e-5, "{gap}");
+
+    let var = p.get("w").unwrap().clone();
+    let loss = || {
+        (subdiff_nn::conv1d(&x, var.as_tensor(), Some(&b), 1).unwrap() * &probe)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+    };
+    let grad = loss()
+        .backward()
+        .unwrap()
+        .get(var.as_tensor())
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1::<f32>()
+        .unwrap();
+    let original = var
+        .as_tensor()
+        .flatten_all()
+        .unwrap()
+        .to_vec1::<f32>()
+        .unwrap();
+    for i in (0..original.len()).step_by(13) {
+        let at = |delta: f32| {
+            let mut v = original.clone();
+            v[i] += delta;
+            var.set(&Tensor::from_vec(v, (8, 5, 3), &device).unwrap())
+                .unwrap();
+            loss().to_scalar::<f32>().unwrap()
+        };
+        let numeric = (at(1e-2) - at(-1e-2)) / 2e-2;
+        at(0.0);
+        assert!(
+            (grad[i] - numeric).abs() < 1e-2 * numeric.abs().max(1.0),
+            "w[{i}]: {} vs {numeric}",
+            grad[i]
+        );
+    }
+}

@@ -1,0 +1,205 @@
+//! The schedule against its formula, interpolation matrices, and the U-Net's shapes and
+//! gradients.
+
+use candle_core::{DType, Device, Tensor};
+use subdiff_diffusion::{
+    NoiseSchedule, ScheduleConfig, TemporalUnet, UnetConfig, even_positions, interpolation_matrix,
+};
+use subdiff_nn::Params;
+
+#[test]
+fn the_cosine_schedule_follows_its_formula_and_clips_beta() {
+    let config = ScheduleConfig::default();
+    let schedule = NoiseSchedule::cosine(&config);
+    assert_eq!(schedule.steps(), 100);
+    let f = |t: f64| {
+        ((t / 100.0 + 0.008) / 1.008 * std::f64::consts::FRAC_PI_2)
+            .cos()
+            .powi(2)
+    };
+    for t in [1usize, 10, 50, 90, 99] {
+        let expected = f(t as f64) / f(0.0);
+        assert!(
+            (schedule.alphas_cumprod[t - 1] - expected).abs() < 1e-12,
+            "t = {t}"
+        );
+    }
+    assert_eq!(*schedule.betas.last().unwrap(), 0.999); // f(K) = 0 would make β = 1
+    assert!(schedule.betas.iter().all(|b| *b > 0.0 && *b <= 0.999));
+    assert!(schedule.alphas_cumprod.windows(2).all(|w| w[1] < w[0]));
+    assert!(schedule.alphas_cumprod[99] < 1e-4);
+}
+
+#[test]
+fn interpolation_matrices_resample_between_any_lengths() {
+    // 3 → 5, evenly spaced: halfway rows mix neighbours equally.
+    let r = interpolation_matrix(&even_positions(3), &even_positions(5));
+    assert_eq!(
+        r,
+        [
+            1.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0, 1.0
+        ]
+    );
+    for (from, to) in [(5, 7), (9, 5), (2, 17), (17, 9), (1, 3)] {
+        let r = interpolation_matrix(&even_positions(from), &even_positions(to));
+        for row in r.chunks_exact(from) {
+            assert!(
+                (row.iter().sum::<f32>() - 1.0).abs() < 1e-6,
+                "{from} -> {to}"
+            );
+            assert!(row.iter().all(|&w| (0.0..=1.0).contains(&w)));
+        }
+    }
+    // Moved source positions (redistribution): a target at a source position copies it.
+    let r = interpolation_matrix(&[0.0, 0.8, 1.0], &[0.8, 0.9]);
+    assert_eq!(r, [0.0, 1.0, 0.0, 0.0, 0.5, 0.5]);
+    let same = interpolation_matrix(&even_positions(4), &even_positions(4));
+    assert_eq!(
+        same,
+        [
+            1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1.
+        ]
+    );
+}
+
+fn inputs(
+    batch: usize,
+    length: usize,
+    config: &UnetConfig,
+    seed: u64,
+) -> (Tensor, Tensor, Tensor, Tensor) {
+    let device = Device::Cpu;
+    let mut p = Params::new(seed, &device);
+    let x = p
+        .uniform("x", &[batch, config.state_dim, length], 1.0)
+        .unwrap();
+    let k = Tensor::new(
+        (0..batch)
+            .map(|i| (i * 13 % 100) as f32)
+            .collect::<Vec<_>>()
+            .as_slice(),
+        &device,
+    )
+    .unwrap();
+    let global = p.uniform("g", &[batch, config.global_dim], 1.0).unwrap();
+    let local = p
+        .uniform("l", &[batch, config.local_dim, length], 1.0)
+        .unwrap();
+    (x, k, global, local)
+}
+
+#[test]
+fn every_length_of_the_hierarchy_keeps_its_shape_and_conditioning_matters() {
+    let config = UnetConfig {
+        dim: 16,
+        ..UnetConfig::default()
+    };
+    let unet = TemporalUnet::new(&config, Params::new(1, &Device::Cpu)).unwrap();
+    for length in [2, 3, 5, 7, 9, 17] {
+        let (x, k, global, local) = inputs(2, length, &config, length as u64);
+        let eps = unet.forward(&x, &k, &global, Some(&local)).unwrap();
+        assert_eq!(eps.dims(), [2, 30, length]);
+        let changed_local = unet
+            .forward(&x, &k, &global, Some(&(&local * 2.0).unwrap()))
+            .unwrap();
+        let changed_global = unet
+            .forward(&x, &k, &(&global + 1.0).unwrap(), Some(&local))
+            .unwrap();
+        let diff = |a: &Tensor| {
+            (a - &eps)
+                .unwrap()
+                .abs()
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .to_scalar::<f32>()
+                .unwrap()
+        };
+        assert!(
+            diff(&changed_local) > 1e-3 && diff(&changed_global) > 1e-3,
+            "length {length}"
+        );
+    }
+    let (x, k, global, _) = inputs(2, 1, &config, 0);
+    assert!(
+        unet.forward(&x, &k, &global, None).is_err(),
+        "a single state is not a chain"
+    );
+}
+
+#[test]
+fn gradients_match_finite_differences_on_a_tiny_net() {
+    let config = UnetConfig {
+        state_dim: 3,
+        local_dim: 2,
+        global_dim: 4,
+        dim: 8,
+        dim_mults: vec![1, 2],
+        kernel: 3,
+        groups: 4,
+    };
+    let device = Device::Cpu;
+    let unet = TemporalUnet::new(&config, Params::new(5, &device)).unwrap();
+    let (x, k, global, local) = inputs(2, 5, &config, 9);
+    let weights = Params::new(11, &device)
+        .uniform("w", &[2, 3, 5], 1.0)
+        .unwrap();
+    let loss = |unet: &TemporalUnet| -> Tensor {
+        (unet.forward(&x, &k, &global, Some(&local)).unwrap() * &weights)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+    };
+    let grads = loss(&unet).backward().unwrap();
+    let mut checked = 0;
+    for (name, var) in unet
+        .params()
+        .vars()
+        .filter(|(n, _)| n.contains("weight"))
+        .step_by(3)
+        .take(8)
+    {
+        let grad = grads
+            .get(var.as_tensor())
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        let original = var
+            .as_tensor()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        let shape = var.as_tensor().dims().to_vec();
+        for index in [0, original.len() / 2] {
+            let h: f32 = std::env::var("H")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(1e-2);
+            let at = |delta: f32| {
+                let mut values = original.clone();
+                values[index] += delta;
+                var.set(
+                    &Tensor::from_vec(values, shape.as_slice(), &device)
+                        .unwrap()
+                        .to_dtype(DType::F32)
+                        .unwrap(),
+                )
+                .unwrap();
+                loss(&unet).to_scalar::<f32>().unwrap()
+            };
+            let numeric = (at(h) - at(-h)) / (2.0 * h);
+            at(0.0);
+            let analytic = grad[index];
+            let scale = analytic.abs().max(numeric.abs()).max(1e-2);
+            assert!(
+                (analytic - numeric).abs() / scale < 0.05,
+                "{name}[{index}]: autograd {analytic}, finite differences {numeric}"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 10, "{checked} gradients checked");
+}
