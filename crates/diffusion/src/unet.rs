@@ -59,13 +59,13 @@ impl UnetConfig {
         if self.state_dim == 0 || self.dim == 0 || self.dim_mults.is_empty() || self.groups == 0 {
             return fail("state_dim, dim, dim_mults and groups must be non-zero".into());
         }
-        if self.kernel % 2 == 0 {
+        if self.kernel.is_multiple_of(2) {
             return fail(format!("kernel must be odd, got {}", self.kernel));
         }
         if let Some(m) = self
             .dim_mults
             .iter()
-            .find(|&&m| m == 0 || (self.dim * m) % self.groups != 0)
+            .find(|&&m| m == 0 || !(self.dim * m).is_multiple_of(self.groups))
         {
             return fail(format!(
                 "level channels {} are not a positive multiple of {} groups",
@@ -73,7 +73,7 @@ impl UnetConfig {
                 self.groups
             ));
         }
-        if self.dim % 2 != 0 {
+        if !self.dim.is_multiple_of(2) {
             return fail("dim must be even (the sinusoidal embedding)".into());
         }
         Ok(())
