@@ -300,7 +300,7 @@ impl TemporalUnet {
             }
             h = b.forward(&a.forward(&Tensor::cat(&[&h, &skip], 1)?, &cond)?, &cond)?;
         }
-        Ok(self.head.1.forward(&self.head.0.forward(&h)?)?)
+        self.head.1.forward(&self.head.0.forward(&h)?)
     }
 }
 
