@@ -2,9 +2,11 @@
 //! object states, p_θ(τ^l | o_cur, o_G, τ^{l−1}), with a temporal U-Net.
 //!
 //! So far: the cosine [`NoiseSchedule`], [`interpolation_matrix`] between chains of any two
-//! lengths (and positions), and the [`TemporalUnet`] with FiLM global conditioning and
-//! per-position conditioning channels, for every chain length M ≥ 2. The level encoder,
-//! training and the samplers with inpainting are the open part of the diffusion issue.
+//! lengths (and positions), the [`TemporalUnet`] with FiLM global conditioning and
+//! per-position conditioning channels for every chain length M ≥ 2, and the process:
+//! [`denoising_loss`] (ε-prediction, ends inpainted and masked) and [`sample`] (DDPM, DDIM)
+//! with the ends held fixed. The level encoder f_φ, the hierarchy's training data, EMA and
+//! checkpoints are the open part of the diffusion issue.
 //!
 //! ```
 //! use candle_core::{Device, Tensor};
@@ -25,10 +27,14 @@
 
 mod error;
 mod interpolation;
+mod process;
 mod schedule;
 mod unet;
 
 pub use error::{DiffusionError, Result};
 pub use interpolation::{even_positions, interpolation_matrix};
+pub use process::{
+    Conditioned, Denoiser, Sampler, denoising_loss, gaussian, inpaint, q_sample, sample,
+};
 pub use schedule::{NoiseSchedule, ScheduleConfig};
 pub use unet::{TemporalUnet, UnetConfig, resample, sinusoidal_embedding};

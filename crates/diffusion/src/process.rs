@@ -1,0 +1,175 @@
+//! The diffusion process over chains (Ho et al. 2020; DDIM: Song et al. 2021), with the chain's
+//! first and last states — o_cur and o_G — inpainted: held at their given values in the input
+//! of every denoising step, and left out of the loss.
+//!
+//! Chains are `[B, D, M]` in the normaliser's units. The network is any [`Denoiser`]: the
+//! process knows nothing of its architecture, and the network nothing of the schedule.
+
+use candle_core::{D, Device, Tensor};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::error::{DiffusionError, Result};
+use crate::schedule::NoiseSchedule;
+
+/// ε̂ = ε_θ(x_k, k) for chains `x` `[B, D, M]` at steps `k` `[B]` (f32, 1…K); the
+/// conditioning is the implementor's.
+pub trait Denoiser {
+    /// Predicts the noise in `x`.
+    fn predict_noise(&self, x: &Tensor, k: &Tensor) -> Result<Tensor>;
+}
+
+/// The U-Net with its conditioning for a batch: global `[B, G]`, local `[B, C_l, M]` (or
+/// none), as a [`Denoiser`].
+pub struct Conditioned<'a> {
+    /// The network.
+    pub unet: &'a crate::unet::TemporalUnet,
+    /// o_cur, o_G and any scene feature.
+    pub global: &'a Tensor,
+    /// The previous level, encoded and interpolated to the chain's positions.
+    pub local: Option<&'a Tensor>,
+}
+
+impl Denoiser for Conditioned<'_> {
+    fn predict_noise(&self, x: &Tensor, k: &Tensor) -> Result<Tensor> {
+        self.unet.forward(x, k, self.global, self.local)
+    }
+}
+
+/// Standard normal draws `[shape]` from a seeded stream (candle's CPU generator cannot be
+/// seeded).
+pub fn gaussian(shape: &[usize], rng: &mut ChaCha8Rng, device: &Device) -> Result<Tensor> {
+    let count: usize = shape.iter().product();
+    let values: Vec<f32> = (0..count).map(|_| StandardNormal.sample(rng)).collect();
+    Ok(Tensor::from_vec(values, shape, device)?)
+}
+
+/// `x` with its first and last positions replaced by those of `ends` (both `[B, D, M]`).
+pub fn inpaint(x: &Tensor, ends: &Tensor) -> Result<Tensor> {
+    let m = x.dim(D::Minus1)?;
+    let middle = x.narrow(2, 1, m - 2)?;
+    Ok(Tensor::cat(
+        &[&ends.narrow(2, 0, 1)?, &middle, &ends.narrow(2, m - 1, 1)?],
+        2,
+    )?)
+}
+
+/// x_k = √ᾱ_k x₀ + √(1 − ᾱ_k) ε for per-chain steps `k` (1…K).
+pub fn q_sample(
+    schedule: &NoiseSchedule,
+    x0: &Tensor,
+    noise: &Tensor,
+    k: &[usize],
+) -> Result<Tensor> {
+    let device = x0.device();
+    let a: Vec<f32> = k
+        .iter()
+        .map(|&k| schedule.alphas_cumprod[k - 1].sqrt() as f32)
+        .collect();
+    let b: Vec<f32> = k
+        .iter()
+        .map(|&k| (1.0 - schedule.alphas_cumprod[k - 1]).sqrt() as f32)
+        .collect();
+    let a = Tensor::from_vec(a, (k.len(), 1, 1), device)?;
+    let b = Tensor::from_vec(b, (k.len(), 1, 1), device)?;
+    Ok((x0.broadcast_mul(&a)? + noise.broadcast_mul(&b)?)?)
+}
+
+/// The simplified DDPM loss ‖ε − ε̂‖², averaged over the chains' inner positions (the
+/// inpainted ends carry no noise to predict). `x0` `[B, D, M]`, `k` per chain.
+pub fn denoising_loss(
+    net: &impl Denoiser,
+    schedule: &NoiseSchedule,
+    x0: &Tensor,
+    k: &[usize],
+    rng: &mut ChaCha8Rng,
+) -> Result<Tensor> {
+    let (_, _, m) = x0.dims3()?;
+    if m < 3 {
+        return Err(DiffusionError::Shape(format!(
+            "a chain of {m} states has no inner state to learn"
+        )));
+    }
+    let noise = gaussian(x0.dims(), rng, x0.device())?;
+    let noisy = inpaint(&q_sample(schedule, x0, &noise, k)?, x0)?;
+    let steps = Tensor::from_vec(
+        k.iter().map(|&k| k as f32).collect::<Vec<_>>(),
+        k.len(),
+        x0.device(),
+    )?;
+    let predicted = net.predict_noise(&noisy, &steps)?;
+    let error = (predicted - noise)?.narrow(2, 1, m - 2)?;
+    Ok(error.sqr()?.mean_all()?)
+}
+
+/// Which reverse process to run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Sampler {
+    /// Ancestral DDPM over all K steps.
+    Ddpm,
+    /// Deterministic DDIM (η = 0) over this many evenly spaced steps.
+    Ddim(usize),
+}
+
+/// Samples chains `[B, D, M]` whose ends are those of `ends`, from noise seeded by `seed`;
+/// `observe` sees the chain after every denoising step (for tests and visualisation).
+pub fn sample(
+    net: &impl Denoiser,
+    schedule: &NoiseSchedule,
+    ends: &Tensor,
+    sampler: Sampler,
+    seed: u64,
+    observe: &mut dyn FnMut(usize, &Tensor),
+) -> Result<Tensor> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let device = ends.device();
+    let batch = ends.dim(0)?;
+    let mut x = inpaint(&gaussian(ends.dims(), &mut rng, device)?, ends)?;
+    let k_max = schedule.steps();
+    let steps: Vec<usize> = match sampler {
+        Sampler::Ddpm => (1..=k_max).rev().collect(),
+        Sampler::Ddim(n) => {
+            let n = n.clamp(1, k_max);
+            let mut s: Vec<usize> = (0..n)
+                .map(|i| 1 + (i * (k_max - 1)) / (n - 1).max(1))
+                .collect();
+            s.dedup();
+            s.reverse();
+            s
+        }
+    };
+    for (i, &k) in steps.iter().enumerate() {
+        let steps_tensor = Tensor::full(k as f32, batch, device)?;
+        let eps = net.predict_noise(&x, &steps_tensor)?;
+        let a_bar = schedule.alphas_cumprod[k - 1];
+        let x0 = ((&x - (&eps * (1.0 - a_bar).sqrt())?)? / a_bar.sqrt())?;
+        x = match sampler {
+            Sampler::Ddpm => {
+                let a_prev = if k > 1 {
+                    schedule.alphas_cumprod[k - 2]
+                } else {
+                    1.0
+                };
+                let beta = schedule.betas[k - 1];
+                let mean = ((&x0 * (a_prev.sqrt() * beta / (1.0 - a_bar)))?
+                    + (&x * ((1.0 - beta).sqrt() * (1.0 - a_prev) / (1.0 - a_bar)))?)?;
+                if k > 1 {
+                    let sigma = (beta * (1.0 - a_prev) / (1.0 - a_bar)).sqrt();
+                    (mean + (gaussian(ends.dims(), &mut rng, device)? * sigma)?)?
+                } else {
+                    mean
+                }
+            }
+            Sampler::Ddim(_) => {
+                let a_prev = steps
+                    .get(i + 1)
+                    .map_or(1.0, |&p| schedule.alphas_cumprod[p - 1]);
+                ((&x0 * a_prev.sqrt())? + (&eps * (1.0 - a_prev).sqrt())?)?
+            }
+        };
+        x = inpaint(&x, ends)?;
+        observe(k, &x);
+    }
+    Ok(x)
+}

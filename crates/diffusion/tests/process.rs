@@ -1,0 +1,129 @@
+//! The diffusion process: inpainting holds at every sampler step, and training reduces the
+//! denoising loss on chains of 2-D points.
+
+use candle_core::{Device, Tensor};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use subdiff_diffusion::{
+    Conditioned, NoiseSchedule, Sampler, ScheduleConfig, TemporalUnet, UnetConfig, denoising_loss,
+    sample,
+};
+use subdiff_nn::{AdamW, AdamWConfig, Params};
+
+fn toy_config() -> UnetConfig {
+    UnetConfig {
+        state_dim: 2,
+        local_dim: 0,
+        global_dim: 4,
+        dim: 16,
+        dim_mults: vec![1, 2],
+        kernel: 3,
+        groups: 8,
+    }
+}
+
+/// Chains of 5 points from (−1, 0) to (1, 0) bowing above (y > 0) or below, `[B, 2, 5]`.
+fn chains(batch: usize, device: &Device) -> (Tensor, Tensor) {
+    let mut data = Vec::new();
+    let mut global = Vec::new();
+    for b in 0..batch {
+        let side = if b % 2 == 0 { 1.0f32 } else { -1.0 };
+        let xs: Vec<f32> = (0..5).map(|i| -1.0 + 0.5 * i as f32).collect();
+        let ys: Vec<f32> = xs.iter().map(|x| side * (1.0 - x * x)).collect();
+        data.extend(xs);
+        data.extend(ys);
+        global.extend([-1.0f32, 0.0, 1.0, 0.0]);
+    }
+    (
+        Tensor::from_vec(data, (batch, 2, 5), device).unwrap(),
+        Tensor::from_vec(global, (batch, 4), device).unwrap(),
+    )
+}
+
+#[test]
+fn sampled_chains_keep_their_ends_at_every_step() {
+    let device = Device::Cpu;
+    let unet = TemporalUnet::new(&toy_config(), Params::new(2, &device)).unwrap();
+    let schedule = NoiseSchedule::cosine(&ScheduleConfig {
+        steps: 20,
+        ..Default::default()
+    });
+    let (ends, global) = chains(3, &device);
+    let net = Conditioned {
+        unet: &unet,
+        global: &global,
+        local: None,
+    };
+    for sampler in [Sampler::Ddpm, Sampler::Ddim(5)] {
+        let mut steps = Vec::new();
+        let out = sample(&net, &schedule, &ends, sampler, 7, &mut |k, x| {
+            for position in [0, 4] {
+                let got = x
+                    .narrow(2, position, 1)
+                    .unwrap()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap();
+                let want = ends
+                    .narrow(2, position, 1)
+                    .unwrap()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap();
+                assert_eq!(got, want, "step {k}, position {position}");
+            }
+            steps.push(k);
+        })
+        .unwrap();
+        assert_eq!(out.dims(), [3, 2, 5]);
+        let expected: Vec<usize> = match sampler {
+            Sampler::Ddpm => (1..=20).rev().collect(),
+            Sampler::Ddim(_) => vec![20, 15, 10, 5, 1],
+        };
+        assert_eq!(steps, expected);
+        // The same seed, the same chains.
+        let again = sample(&net, &schedule, &ends, sampler, 7, &mut |_, _| {}).unwrap();
+        assert_eq!(
+            again.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+            out.flatten_all().unwrap().to_vec1::<f32>().unwrap()
+        );
+    }
+}
+
+#[test]
+fn training_reduces_the_denoising_loss() {
+    let device = Device::Cpu;
+    let unet = TemporalUnet::new(&toy_config(), Params::new(3, &device)).unwrap();
+    let schedule = NoiseSchedule::cosine(&ScheduleConfig {
+        steps: 20,
+        ..Default::default()
+    });
+    let mut adam = AdamW::new(
+        AdamWConfig {
+            learning_rate: 2e-3,
+            ..Default::default()
+        },
+        unet.params(),
+    )
+    .unwrap();
+    let (x0, global) = chains(16, &device);
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let mut losses = Vec::new();
+    for step in 0..300 {
+        let k: Vec<usize> = (0..16).map(|b| 1 + (b * 7 + step * 3) % 20).collect();
+        let net = Conditioned {
+            unet: &unet,
+            global: &global,
+            local: None,
+        };
+        let loss = denoising_loss(&net, &schedule, &x0, &k, &mut rng).unwrap();
+        losses.push(loss.to_scalar::<f32>().unwrap());
+        adam.step(unet.params(), &loss.backward().unwrap()).unwrap();
+    }
+    let mean = |s: &[f32]| s.iter().sum::<f32>() / s.len() as f32;
+    let (first, last) = (mean(&losses[..30]), mean(&losses[270..]));
+    assert!(last < 0.6 * first, "loss {first} -> {last}");
+    assert!(losses.iter().all(|l| l.is_finite()));
+}
