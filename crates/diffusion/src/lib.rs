@@ -25,16 +25,22 @@
 //! ```
 #![warn(missing_docs)]
 
+mod data;
 mod error;
 mod interpolation;
+mod model;
 mod process;
 mod schedule;
+mod train;
 mod unet;
 
+pub use data::{LevelBatch, even_indices, level_batch};
 pub use error::{DiffusionError, Result};
 pub use interpolation::{even_positions, interpolation_matrix};
+pub use model::{DiffuserConfig, SubgoalDiffuser};
 pub use process::{
     Conditioned, Denoiser, Sampler, denoising_loss, gaussian, inpaint, q_sample, sample,
 };
 pub use schedule::{NoiseSchedule, ScheduleConfig};
+pub use train::{DiffusionTrainer, KIND, TrainConfig};
 pub use unet::{TemporalUnet, UnetConfig, resample, sinusoidal_embedding};

@@ -112,13 +112,18 @@ pub enum Sampler {
     Ddim(usize),
 }
 
-/// Samples chains `[B, D, M]` whose ends are those of `ends`, from noise seeded by `seed`;
-/// `observe` sees the chain after every denoising step (for tests and visualisation).
+/// Samples chains `[B, D, M]` whose ends are those of `ends`, from noise seeded by `seed`.
+/// Each step's estimate of x₀ is clamped to ±`clip` (normalised units; the noise estimate is
+/// made consistent with it): early in the reverse process √ᾱ is tiny and x̂₀ would amplify
+/// the network's error without bound. `observe` sees the chain after every step (for tests
+/// and visualisation).
+#[allow(clippy::too_many_arguments)]
 pub fn sample(
     net: &impl Denoiser,
     schedule: &NoiseSchedule,
     ends: &Tensor,
     sampler: Sampler,
+    clip: f64,
     seed: u64,
     observe: &mut dyn FnMut(usize, &Tensor),
 ) -> Result<Tensor> {
@@ -143,7 +148,8 @@ pub fn sample(
         let steps_tensor = Tensor::full(k as f32, batch, device)?;
         let eps = net.predict_noise(&x, &steps_tensor)?;
         let a_bar = schedule.alphas_cumprod[k - 1];
-        let x0 = ((&x - (&eps * (1.0 - a_bar).sqrt())?)? / a_bar.sqrt())?;
+        let x0 = ((&x - (&eps * (1.0 - a_bar).sqrt())?)? / a_bar.sqrt())?.clamp(-clip, clip)?;
+        let eps = ((&x - (&x0 * a_bar.sqrt())?)? / (1.0 - a_bar).sqrt())?;
         x = match sampler {
             Sampler::Ddpm => {
                 let a_prev = if k > 1 {

@@ -56,7 +56,7 @@ fn sampled_chains_keep_their_ends_at_every_step() {
     };
     for sampler in [Sampler::Ddpm, Sampler::Ddim(5)] {
         let mut steps = Vec::new();
-        let out = sample(&net, &schedule, &ends, sampler, 7, &mut |k, x| {
+        let out = sample(&net, &schedule, &ends, sampler, 4.0, 7, &mut |k, x| {
             for position in [0, 4] {
                 let got = x
                     .narrow(2, position, 1)
@@ -84,7 +84,7 @@ fn sampled_chains_keep_their_ends_at_every_step() {
         };
         assert_eq!(steps, expected);
         // The same seed, the same chains.
-        let again = sample(&net, &schedule, &ends, sampler, 7, &mut |_, _| {}).unwrap();
+        let again = sample(&net, &schedule, &ends, sampler, 4.0, 7, &mut |_, _| {}).unwrap();
         assert_eq!(
             again.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
             out.flatten_all().unwrap().to_vec1::<f32>().unwrap()

@@ -1,0 +1,251 @@
+//! `SubgoalDiffuser`: p_θ(τ^l | o_cur, o_G, τ^{l−1}) — the temporal U-Net conditioned
+//! globally on (o_cur, o_G) by FiLM and per position on the previous level, encoded state by
+//! state by f_φ (a two-layer MLP, trained jointly) and interpolated to the M_l positions of
+//! level l by an interpolation matrix from the previous level's fractional positions (evenly
+//! spaced in training; redistributed by reachability at inference).
+//!
+//! States enter normalised (the dataset's statistics, stored with the model). With
+//! `coarse_to_fine` off, the per-position conditioning is zero: the paper's "w/o
+//! coarse-to-fine" ablation.
+
+use candle_core::{DType, Tensor};
+use serde::{Deserialize, Serialize};
+use subdiff_nn::{Normalizer, Params, mish};
+
+use crate::error::{DiffusionError, Result};
+use crate::interpolation::{even_positions, interpolation_matrix};
+use crate::process::{Conditioned, Denoiser, Sampler, sample};
+use crate::schedule::{NoiseSchedule, ScheduleConfig};
+use crate::unet::{TemporalUnet, UnetConfig};
+
+/// The diffuser's configuration; the paper's hierarchy by default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DiffuserConfig {
+    /// The network (its `local_dim` is f_φ's latent size; `global_dim` must be 2 × state_dim).
+    pub unet: UnetConfig,
+    /// The noise schedule.
+    pub schedule: ScheduleConfig,
+    /// Chain lengths per level, M₀ = 2 first (paper: 2, 3, 5, 7, 9, 17).
+    pub hierarchy: Vec<usize>,
+    /// Hidden width of the level encoder f_φ.
+    pub encoder_hidden: usize,
+    /// Condition on the previous level (off: the "w/o coarse-to-fine" ablation).
+    pub coarse_to_fine: bool,
+    /// Standard deviation of the noise added to the previous level in training, in normalised
+    /// units (to mimic prediction errors at test time).
+    pub condition_noise: f64,
+    /// Sampling clamps each step's estimate of the clean chain to ±this, in normalised units
+    /// (the data's standard deviations).
+    pub clip_denoised: f64,
+}
+
+impl Default for DiffuserConfig {
+    fn default() -> Self {
+        Self {
+            unet: UnetConfig::default(),
+            schedule: ScheduleConfig::default(),
+            hierarchy: vec![2, 3, 5, 7, 9, 17],
+            encoder_hidden: 64,
+            coarse_to_fine: true,
+            condition_noise: 0.1,
+            clip_denoised: 4.0,
+        }
+    }
+}
+
+impl DiffuserConfig {
+    /// Checks the fields.
+    pub fn validate(&self) -> Result<()> {
+        self.unet.validate()?;
+        let fail = |m: String| Err(DiffusionError::Config(m));
+        if self.unet.global_dim != 2 * self.unet.state_dim {
+            return fail(format!(
+                "global_dim must be 2 × state_dim = {}",
+                2 * self.unet.state_dim
+            ));
+        }
+        if self.hierarchy.len() < 2
+            || self.hierarchy[0] != 2
+            || self.hierarchy.windows(2).any(|w| w[1] <= w[0])
+        {
+            return fail(format!(
+                "the hierarchy must start at 2 and grow: {:?}",
+                self.hierarchy
+            ));
+        }
+        if self.unet.local_dim == 0 || self.encoder_hidden == 0 {
+            return fail("local_dim (f_φ's latent) and encoder_hidden must be positive".into());
+        }
+        Ok(())
+    }
+}
+
+/// The subgoal diffuser.
+pub struct SubgoalDiffuser {
+    config: DiffuserConfig,
+    unet: TemporalUnet,
+    encoder: [(Tensor, Tensor); 2],
+    normalizer: Normalizer,
+    schedule: NoiseSchedule,
+}
+
+impl SubgoalDiffuser {
+    /// A fresh model drawing its parameters from `params`, for states normalised by
+    /// `normalizer`.
+    pub fn new(
+        config: &DiffuserConfig,
+        normalizer: Normalizer,
+        mut params: Params,
+    ) -> Result<Self> {
+        config.validate()?;
+        let d = config.unet.state_dim;
+        if normalizer.dim() != d {
+            return Err(DiffusionError::Config(format!(
+                "the normaliser has {} features, the states {d}",
+                normalizer.dim()
+            )));
+        }
+        let encoder = [
+            params.linear("encoder.0", d, config.encoder_hidden)?,
+            params.linear("encoder.1", config.encoder_hidden, config.unet.local_dim)?,
+        ];
+        let unet = TemporalUnet::new(&config.unet, params)?;
+        Ok(Self {
+            schedule: NoiseSchedule::cosine(&config.schedule),
+            config: config.clone(),
+            unet,
+            encoder,
+            normalizer,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &DiffuserConfig {
+        &self.config
+    }
+
+    /// The U-Net (its parameters include f_φ's).
+    pub fn unet(&self) -> &TemporalUnet {
+        &self.unet
+    }
+
+    /// The state normaliser.
+    pub fn normalizer(&self) -> &Normalizer {
+        &self.normalizer
+    }
+
+    pub(crate) fn set_normalizer(&mut self, normalizer: Normalizer) {
+        self.normalizer = normalizer;
+    }
+
+    /// The noise schedule.
+    pub fn schedule(&self) -> &NoiseSchedule {
+        &self.schedule
+    }
+
+    /// The per-position conditioning `[B, C_l, M]`: the previous level `previous`
+    /// `[B, D, M_prev]` (normalised) encoded by f_φ and interpolated from its `positions`
+    /// to M evenly spaced ones; zeros without coarse-to-fine.
+    pub fn local_conditioning(
+        &self,
+        previous: &Tensor,
+        positions: &[f64],
+        length: usize,
+    ) -> Result<Tensor> {
+        let (batch, _, m_prev) = previous.dims3()?;
+        if !self.config.coarse_to_fine {
+            return Ok(Tensor::zeros(
+                (batch, self.config.unet.local_dim, length),
+                DType::F32,
+                previous.device(),
+            )?);
+        }
+        if positions.len() != m_prev {
+            return Err(DiffusionError::Shape(format!(
+                "{} positions for a previous level of {m_prev}",
+                positions.len()
+            )));
+        }
+        let states = previous.transpose(1, 2)?; // [B, M_prev, D]
+        let [(w0, b0), (w1, b1)] = &self.encoder;
+        let hidden = mish(&states.broadcast_matmul(&w0.t()?)?.broadcast_add(b0)?)?;
+        let latents = hidden
+            .broadcast_matmul(&w1.t()?)?
+            .broadcast_add(b1)?
+            .transpose(1, 2)?; // [B, C_l, M_prev]
+        let r = interpolation_matrix(positions, &even_positions(length));
+        let r = Tensor::from_vec(r, (length, m_prev), previous.device())?;
+        Ok(latents.broadcast_matmul(&r.t()?)?)
+    }
+
+    /// The global conditioning `[B, 2D]` from the chains' normalised ends `[B, D, M]`.
+    pub fn global_conditioning(&self, chains: &Tensor) -> Result<Tensor> {
+        let m = chains.dim(2)?;
+        Ok(Tensor::cat(
+            &[
+                chains.narrow(2, 0, 1)?.squeeze(2)?,
+                chains.narrow(2, m - 1, 1)?.squeeze(2)?,
+            ],
+            1,
+        )?)
+    }
+
+    /// The network with a batch's conditioning: `global` from [`Self::global_conditioning`],
+    /// `local` from [`Self::local_conditioning`].
+    pub fn denoiser<'a>(&'a self, global: &'a Tensor, local: &'a Tensor) -> impl Denoiser + 'a {
+        Conditioned {
+            unet: &self.unet,
+            global,
+            local: Some(local),
+        }
+    }
+
+    /// Level l: M states from `o_cur` to `o_goal` (D values each, metres), refining the
+    /// previous level `previous` (M_prev states, metres) placed at `positions` in [0, 1];
+    /// `samples` chains, `[samples, M, D]` in metres.
+    #[allow(clippy::too_many_arguments)]
+    pub fn sample_level(
+        &self,
+        o_cur: &[f32],
+        o_goal: &[f32],
+        previous: &[Vec<f32>],
+        positions: &[f64],
+        length: usize,
+        samples: usize,
+        sampler: Sampler,
+        seed: u64,
+    ) -> Result<Vec<Vec<Vec<f32>>>> {
+        let d = self.config.unet.state_dim;
+        let device = self.unet.params().device();
+        let to_chain = |states: Vec<&[f32]>| -> Result<Tensor> {
+            let m = states.len();
+            let flat: Vec<f32> = states.into_iter().flatten().copied().collect();
+            let t = Tensor::from_vec(flat, (1, m, d), device)?;
+            Ok(self
+                .normalizer
+                .normalize(&t)?
+                .transpose(1, 2)?
+                .repeat((samples, 1, 1))?)
+        };
+        let mut ends_states: Vec<&[f32]> = vec![o_cur; length];
+        ends_states[length - 1] = o_goal;
+        let ends = to_chain(ends_states)?;
+        let previous = to_chain(previous.iter().map(Vec::as_slice).collect())?;
+        let local = self.local_conditioning(&previous, positions, length)?;
+        let global = self.global_conditioning(&ends)?;
+        let chains = sample(
+            &self.denoiser(&global, &local),
+            &self.schedule,
+            &ends,
+            sampler,
+            self.config.clip_denoised,
+            seed,
+            &mut |_, _| {},
+        )?;
+        let metres = self
+            .normalizer
+            .denormalize(&chains.transpose(1, 2)?.contiguous()?)?;
+        Ok(metres.to_vec3::<f32>()?)
+    }
+}

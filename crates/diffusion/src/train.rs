@@ -1,0 +1,229 @@
+//! Training the diffuser: AdamW, an EMA of the weights (paired with them by name), and
+//! checkpoints from which a run resumes exactly (step s draws its batch from the stream
+//! (seed, s)).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use candle_core::{Device, Tensor};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use subdiff_dataset::Dataset;
+use subdiff_nn::{AdamW, AdamWConfig, Normalizer, Params, checkpoint};
+
+use crate::data::level_batch;
+use crate::error::{DiffusionError, Result};
+use crate::interpolation::even_positions;
+use crate::model::{DiffuserConfig, SubgoalDiffuser};
+use crate::process::denoising_loss;
+
+/// The checkpoint kind.
+pub const KIND: &str = "subgoal-diffuser";
+
+/// Training parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// The model.
+    pub model: DiffuserConfig,
+    /// The optimiser.
+    pub optimizer: AdamWConfig,
+    /// Chains per step.
+    pub batch_size: usize,
+    /// Training steps.
+    pub steps: usize,
+    /// The EMA's decay per step (0.995).
+    pub ema_decay: f64,
+    /// Seed of the initialisation and of the batches.
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            model: DiffuserConfig::default(),
+            optimizer: AdamWConfig {
+                learning_rate: 2e-4,
+                ..AdamWConfig::default()
+            },
+            batch_size: 32,
+            steps: 20_000,
+            ema_decay: 0.995,
+            seed: 0,
+        }
+    }
+}
+
+/// A diffuser being trained.
+pub struct DiffusionTrainer<'a> {
+    config: TrainConfig,
+    model: SubgoalDiffuser,
+    optimizer: AdamW,
+    ema: BTreeMap<String, Tensor>,
+    dataset: &'a Dataset,
+    ids: Vec<usize>,
+}
+
+impl<'a> DiffusionTrainer<'a> {
+    /// A fresh model, its normaliser fit on the trajectories `ids` of `dataset`.
+    pub fn new(
+        config: &TrainConfig,
+        dataset: &'a Dataset,
+        ids: Vec<usize>,
+        device: &Device,
+    ) -> Result<Self> {
+        let d = dataset.num_keypoints() * 3;
+        if config.model.unet.state_dim != d {
+            return Err(DiffusionError::Config(format!(
+                "state_dim {} for a dataset of {d}",
+                config.model.unet.state_dim
+            )));
+        }
+        let states = ids
+            .iter()
+            .flat_map(|&i| (0..=dataset.horizon()).map(move |t| dataset.state(i, t)));
+        let normalizer = Normalizer::fit(states, d, 1e-3);
+        let model =
+            SubgoalDiffuser::new(&config.model, normalizer, Params::new(config.seed, device))?;
+        let optimizer = AdamW::new(config.optimizer.clone(), model.unet().params())?;
+        let ema = model
+            .unet()
+            .params()
+            .vars()
+            .map(|(n, v)| Ok((n.to_string(), v.as_tensor().copy()?)))
+            .collect::<Result<_>>()?;
+        Ok(Self {
+            config: config.clone(),
+            model,
+            optimizer,
+            ema,
+            dataset,
+            ids,
+        })
+    }
+
+    /// One step; returns the batch's denoising loss.
+    pub fn step(&mut self) -> Result<f32> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed);
+        rng.set_stream(self.optimizer.steps() + 1);
+        let batch = level_batch(
+            &self.model,
+            self.dataset,
+            &self.ids,
+            self.config.batch_size,
+            &mut rng,
+        )?;
+        let m_prev = batch.previous.dim(2)?;
+        let local = self.model.local_conditioning(
+            &batch.previous,
+            &even_positions(m_prev),
+            batch.target.dim(2)?,
+        )?;
+        let global = self.model.global_conditioning(&batch.target)?;
+        let k_max = self.model.schedule().steps();
+        let k: Vec<usize> = (0..self.config.batch_size)
+            .map(|_| rng.random_range(1..=k_max))
+            .collect();
+        let loss = denoising_loss(
+            &self.model.denoiser(&global, &local),
+            self.model.schedule(),
+            &batch.target,
+            &k,
+            &mut rng,
+        )?;
+        self.optimizer
+            .step(self.model.unet().params(), &loss.backward()?)?;
+        let decay = self.config.ema_decay;
+        for (name, var) in self.model.unet().params().vars() {
+            let average = self.ema.get_mut(name).expect("an average per parameter");
+            *average = ((&*average * decay)? + (var.as_tensor() * (1.0 - decay))?)?;
+        }
+        Ok(loss.to_scalar::<f32>()?)
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.optimizer.steps()
+    }
+
+    /// The model being trained (its current weights).
+    pub fn model(&self) -> &SubgoalDiffuser {
+        &self.model
+    }
+
+    /// The EMA weights by name.
+    pub fn ema(&self) -> &BTreeMap<String, Tensor> {
+        &self.ema
+    }
+
+    /// Saves weights, EMA (`ema.<name>`), optimiser moments, normaliser and config to `dir`.
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        let params = self.model.unet().params();
+        let mut tensors: Vec<(String, Tensor)> = params
+            .vars()
+            .map(|(n, v)| (n.to_string(), v.as_tensor().clone()))
+            .collect();
+        tensors.extend(
+            self.ema
+                .iter()
+                .map(|(n, t)| (format!("ema.{n}"), t.clone())),
+        );
+        tensors.extend(self.optimizer.state());
+        let (mean, std) = self.model.normalizer().tensors(params.device())?;
+        tensors.push(("normalizer.mean".into(), mean));
+        tensors.push(("normalizer.std".into(), std));
+        let config = toml::Table::try_from(&self.config).expect("configs serialise");
+        Ok(checkpoint::save(dir, KIND, self.steps(), config, &tensors)?)
+    }
+
+    /// Resumes the run saved in `dir` on the trajectories `ids` of `dataset`.
+    pub fn resume(
+        dir: &Path,
+        dataset: &'a Dataset,
+        ids: Vec<usize>,
+        device: &Device,
+    ) -> Result<Self> {
+        let saved = checkpoint::load(dir, KIND, device)?;
+        let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
+        let config: TrainConfig = saved
+            .config
+            .clone()
+            .try_into()
+            .map_err(|e| mismatch(format!("config: {e}")))?;
+        let mut trainer = Self::new(&config, dataset, ids, device)?;
+        for (name, var) in trainer.model.unet().params().vars() {
+            let weight = saved
+                .tensors
+                .get(name)
+                .ok_or_else(|| mismatch(format!("missing weight `{name}`")))?;
+            let average = saved
+                .tensors
+                .get(&format!("ema.{name}"))
+                .ok_or_else(|| mismatch(format!("missing EMA of `{name}`")))?;
+            if weight.dims() != var.as_tensor().dims() || average.dims() != weight.dims() {
+                return Err(mismatch(format!(
+                    "`{name}` has shape {:?}, expected {:?}",
+                    weight.dims(),
+                    var.as_tensor().dims()
+                )));
+            }
+            var.set(weight)?;
+            trainer.ema.insert(name.to_string(), average.clone());
+        }
+        trainer
+            .optimizer
+            .restore(saved.step, &saved.tensors)
+            .map_err(mismatch)?;
+        let (Some(mean), Some(std)) = (
+            saved.tensors.get("normalizer.mean"),
+            saved.tensors.get("normalizer.std"),
+        ) else {
+            return Err(mismatch("missing the normaliser".into()));
+        };
+        trainer
+            .model
+            .set_normalizer(Normalizer::from_parts(mean.to_vec1()?, std.to_vec1()?));
+        Ok(trainer)
+    }
+}
