@@ -135,20 +135,7 @@ fn a_resumed_run_matches_an_uninterrupted_one() {
         steps: 10,
         ..config(true)
     };
-    let weights = |t: &DiffusionTrainer| -> Vec<f32> {
-        t.model()
-            .unet()
-            .params()
-            .vars()
-            .flat_map(|(_, v)| {
-                v.as_tensor()
-                    .flatten_all()
-                    .unwrap()
-                    .to_vec1::<f32>()
-                    .unwrap()
-            })
-            .collect()
-    };
+    let weights = |t: &DiffusionTrainer| t.model().unet().params().flat_values().unwrap();
     let mut whole = DiffusionTrainer::new(&short, &dataset, (0..64).collect(), &device).unwrap();
     for _ in 0..10 {
         whole.step().unwrap();

@@ -77,6 +77,15 @@ impl Params {
         self.vars.get(name)
     }
 
+    /// Every parameter's values, flattened, in name order (to compare two models).
+    pub fn flat_values(&self) -> Result<Vec<f32>> {
+        let mut values = Vec::with_capacity(self.count());
+        for var in self.vars.values() {
+            values.extend(var.as_tensor().flatten_all()?.to_vec1::<f32>()?);
+        }
+        Ok(values)
+    }
+
     /// The number of scalar parameters.
     pub fn count(&self) -> usize {
         self.vars.values().map(|v| v.as_tensor().elem_count()).sum()

@@ -125,19 +125,7 @@ fn training_learns_the_travel_time_of_a_known_motion() {
 fn a_resumed_run_ends_with_the_same_weights_as_an_uninterrupted_one() {
     let dataset = line_dataset();
     let device = Device::Cpu;
-    let weights = |t: &Trainer| -> Vec<f32> {
-        t.model()
-            .params()
-            .vars()
-            .flat_map(|(_, v)| {
-                v.as_tensor()
-                    .flatten_all()
-                    .unwrap()
-                    .to_vec1::<f32>()
-                    .unwrap()
-            })
-            .collect()
-    };
+    let weights = |t: &Trainer| t.model().params().flat_values().unwrap();
     let mut whole = Trainer::new(&config(30), &dataset, &device).unwrap();
     for _ in 0..30 {
         whole.step().unwrap();
