@@ -30,7 +30,7 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Run a method on a task's test pairs and report the paper's metric.
     Eval(eval::EvalArgs),
-    /// Train the reachability model on a dataset (resumes a run in the same folder).
+    /// Train the reachability model and the subgoal diffuser on a dataset (resumes a run).
     Train(train::TrainArgs),
     /// Regenerate a task's test pairs by simulation.
     Testset(testset::TestSetArgs),

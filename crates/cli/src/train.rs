@@ -1,5 +1,6 @@
-//! `subdiff train`: trains the reachability model from a dataset, with a progress bar, a loss
-//! curve, checkpoints and resumption, then prints its evaluation on held-out trajectories.
+//! `subdiff train`: trains the reachability model, then the subgoal diffuser, from a dataset,
+//! each with a progress bar, a loss curve (`losses.csv`), checkpoints and resumption; prints
+//! the reachability evaluation on held-out trajectories.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -9,7 +10,8 @@ use candle_core::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Deserialize;
 use subdiff_dataset::Dataset;
-use subdiff_reachability::{ReachabilityConfig, Trainer, evaluate};
+use subdiff_diffusion::{DiffusionTrainer, TrainConfig as DiffusionTrainConfig};
+use subdiff_reachability::{ReachabilityConfig, Trainer, evaluate, split};
 
 /// Options of `subdiff train`.
 #[derive(clap::Args)]
@@ -38,6 +40,9 @@ struct TrainConfig {
     /// The reachability model.
     #[serde(default)]
     reachability: ReachabilityConfig,
+    /// The subgoal diffuser (its state and global sizes follow the dataset).
+    #[serde(default)]
+    diffusion: DiffusionTrainConfig,
 }
 
 fn default_checkpoint_every() -> usize {
@@ -86,46 +91,13 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         dataset_path.display(),
         dataset.len()
     );
-    let total = config.reachability.steps as u64;
-    let bar = ProgressBar::new(total).with_style(
-        ProgressStyle::with_template(
-            "reachability [{bar:30}] {pos}/{len} steps, loss {msg}, {elapsed} elapsed, ETA {eta}",
-        )
-        .expect("a valid template")
-        .progress_chars("=> "),
-    );
-    bar.set_position(trainer.steps());
-    let losses_path = dir.join("losses.csv");
-    let mut losses = std::fs::read_to_string(&losses_path).unwrap_or_else(|_| "step,loss\n".into());
-    let began = Instant::now();
-    let start = trainer.steps();
-    while trainer.steps() < total {
-        let loss = trainer.step()?;
-        anyhow::ensure!(
-            loss.is_finite(),
-            "the loss became {loss} at step {}",
-            trainer.steps()
-        );
-        losses += &format!("{},{loss}\n", trainer.steps());
-        bar.set_message(format!("{loss:.3}"));
-        bar.set_position(trainer.steps());
-        if trainer.steps() % config.checkpoint_every as u64 == 0 || trainer.steps() == total {
-            trainer.save(&dir)?;
-            let partial = losses_path.with_extension("partial");
-            std::fs::write(&partial, &losses)?;
-            std::fs::rename(&partial, &losses_path)?;
-        }
-    }
-    bar.finish_and_clear();
-    let trained = trainer.steps() - start;
-    if trained > 0 {
-        let seconds = began.elapsed().as_secs_f64();
-        println!(
-            "trained {trained} steps in {seconds:.1} s ({:.1} ms a step); checkpoint in {}",
-            1e3 * seconds / trained as f64,
-            dir.display()
-        );
-    }
+    run_stage(
+        "reachability",
+        &mut trainer,
+        &dir,
+        config.reachability.steps as u64,
+        config.checkpoint_every,
+    )?;
     println!("validation of the soft-minimum temperature α (held-out pairs):");
     for alpha in [1.0, 2.0, 4.0, 8.0, 16.0] {
         let e = evaluate(&trainer.model().with_temperature(alpha), &dataset, 4000, 1)?;
@@ -151,5 +123,113 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         "reachable (d̂ < {}): precision {:.2}, recall {:.2} (target 0.8 each)",
         config.reachability.horizon, e.precision, e.recall
     );
+
+    // The diffuser, on the same training trajectories; its state size follows the dataset.
+    let mut diffusion = config.diffusion.clone();
+    let d = dataset.num_keypoints() * 3;
+    diffusion.model.unet.state_dim = d;
+    diffusion.model.unet.global_dim = 2 * d;
+    let ids = split(&dataset, config.reachability.holdout_every, false);
+    let dir = out.join("diffuser");
+    let mut diffuser = if dir.join("checkpoint.toml").exists() {
+        let trainer = DiffusionTrainer::resume(&dir, &dataset, ids, &device)?;
+        println!("resuming {} at step {}", dir.display(), trainer.steps());
+        trainer
+    } else {
+        DiffusionTrainer::new(&diffusion, &dataset, ids, &device)?
+    };
+    println!(
+        "subgoal diffuser: {} parameters, hierarchy {:?}, {} steps of {} chains",
+        diffuser.model().unet().params().count(),
+        diffusion.model.hierarchy,
+        diffusion.steps,
+        diffusion.batch_size
+    );
+    run_stage(
+        "diffuser",
+        &mut diffuser,
+        &dir,
+        diffusion.steps as u64,
+        config.checkpoint_every,
+    )?;
+    Ok(())
+}
+
+/// A model being trained step by step.
+trait Stage {
+    fn steps(&self) -> u64;
+    fn step(&mut self) -> Result<f32>;
+    fn save(&self, dir: &Path) -> Result<()>;
+}
+
+impl Stage for Trainer<'_> {
+    fn steps(&self) -> u64 {
+        Trainer::steps(self)
+    }
+    fn step(&mut self) -> Result<f32> {
+        Ok(Trainer::step(self)?)
+    }
+    fn save(&self, dir: &Path) -> Result<()> {
+        Ok(Trainer::save(self, dir)?)
+    }
+}
+
+impl Stage for DiffusionTrainer<'_> {
+    fn steps(&self) -> u64 {
+        DiffusionTrainer::steps(self)
+    }
+    fn step(&mut self) -> Result<f32> {
+        Ok(DiffusionTrainer::step(self)?)
+    }
+    fn save(&self, dir: &Path) -> Result<()> {
+        Ok(DiffusionTrainer::save(self, dir)?)
+    }
+}
+
+/// Trains `stage` up to `total` steps with a progress bar, appending to `<dir>/losses.csv`
+/// and checkpointing (with the losses) every `checkpoint_every` steps and at the end.
+fn run_stage(
+    name: &str,
+    stage: &mut dyn Stage,
+    dir: &Path,
+    total: u64,
+    checkpoint_every: usize,
+) -> Result<()> {
+    let bar = ProgressBar::new(total).with_style(
+        ProgressStyle::with_template(&format!("{name} [{{bar:30}}] {{pos}}/{{len}} steps, loss {{msg}}, {{elapsed}} elapsed, ETA {{eta}}"))
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_position(stage.steps());
+    let losses_path = dir.join("losses.csv");
+    let mut losses = std::fs::read_to_string(&losses_path).unwrap_or_else(|_| "step,loss\n".into());
+    let (began, start) = (Instant::now(), stage.steps());
+    while stage.steps() < total {
+        let loss = stage.step()?;
+        anyhow::ensure!(
+            loss.is_finite(),
+            "{name}: the loss became {loss} at step {}",
+            stage.steps()
+        );
+        losses += &format!("{},{loss}\n", stage.steps());
+        bar.set_message(format!("{loss:.4}"));
+        bar.set_position(stage.steps());
+        if stage.steps().is_multiple_of(checkpoint_every.max(1) as u64) || stage.steps() == total {
+            stage.save(dir)?;
+            let partial = losses_path.with_extension("partial");
+            std::fs::write(&partial, &losses)?;
+            std::fs::rename(&partial, &losses_path)?;
+        }
+    }
+    bar.finish_and_clear();
+    let trained = stage.steps() - start;
+    if trained > 0 {
+        let seconds = began.elapsed().as_secs_f64();
+        println!(
+            "{name}: trained {trained} steps in {seconds:.1} s ({:.1} ms a step); checkpoint in {}",
+            1e3 * seconds / trained as f64,
+            dir.display()
+        );
+    }
     Ok(())
 }

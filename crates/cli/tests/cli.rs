@@ -77,6 +77,14 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
     assert!(text(&run).contains("precision"), "{}", text(&run));
     assert!(dir.path().join("run/reachability/checkpoint.toml").exists());
     assert!(dir.path().join("run/reachability/losses.csv").exists());
+    assert!(dir.path().join("run/diffuser/checkpoint.toml").exists());
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("run/diffuser/losses.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        1 + 30
+    );
     let again = subdiff(&train, dir.path());
     assert!(
         text(&again).contains("resuming") && text(&again).contains("at step 300"),
