@@ -152,6 +152,21 @@ impl<'a> DiffusionTrainer<'a> {
         &self.model
     }
 
+    /// A copy of the model with the EMA weights (the one to sample from).
+    pub fn ema_model(&self) -> Result<SubgoalDiffuser> {
+        let device = self.model.unet().params().device().clone();
+        let mut model = SubgoalDiffuser::new(
+            &self.config.model,
+            self.model.normalizer().clone(),
+            Params::new(self.config.seed, &device),
+        )?;
+        for (name, var) in model.unet().params().vars() {
+            var.set(&self.ema[name])?;
+        }
+        model.set_normalizer(self.model.normalizer().clone());
+        Ok(model)
+    }
+
     /// The EMA weights by name.
     pub fn ema(&self) -> &BTreeMap<String, Tensor> {
         &self.ema

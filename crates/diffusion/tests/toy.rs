@@ -3,8 +3,9 @@
 //! them, the previous level decides the way round for at least 90% of the chains.
 //!
 //! Still open (see the diffusion issue): the support criterion (90% of sampled points near
-//! the data) and the split without coarse-to-fine conditioning are not yet met reliably at a
-//! test-sized training budget (88% within 0.15 after 2,500 steps; 69% within 0.2 after 2,000).
+//! the data) and the split without coarse-to-fine conditioning are not yet met at a
+//! test-sized training budget (after 2,000 steps, 78% of points within 0.2 with the EMA
+//! weights, 69% with the raw ones).
 
 use candle_core::Device;
 use subdiff_dataset::{Dataset, DatasetMeta, Trajectory};
@@ -93,7 +94,7 @@ fn the_previous_level_decides_the_way_round() {
     let last: f32 = (0..20).map(|_| trainer.step().unwrap()).sum::<f32>() / 20.0;
     assert!(last < 0.6 * first, "loss {first} -> {last}");
 
-    let model = trainer.model();
+    let model = trainer.ema_model().unwrap();
     let (start, goal) = ([-1.0f32, 0.0, 0.0], [1.0f32, 0.0, 0.0]);
     for (side, label) in [(1.0f32, "above"), (-1.0, "below")] {
         let coarse = vec![start.to_vec(), vec![0.0, 0.8 * side, 0.0], goal.to_vec()];
