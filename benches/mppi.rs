@@ -75,7 +75,9 @@ fn iteration(c: &mut Criterion) {
     for threads in [1, 2] {
         let pool = RolloutPool::new(&model, threads).unwrap();
         let mut mppi = Mppi::new(cfg.clone()).unwrap();
-        let mut rollouts = GoalSetRollouts::new(&pool, k, h, &goal_set, &goals, &scene, [0.0; 3]);
+        let mut buffer = Rollouts::new(k, h, model.num_keypoints());
+        let mut rollouts =
+            GoalSetRollouts::new(&pool, &mut buffer, &goal_set, &goals, &scene, [0.0; 3]);
         group.bench_function(BenchmarkId::new("rollout_pool", threads), |b| {
             b.iter(|| mppi.command(&start, &mut rollouts).unwrap())
         });

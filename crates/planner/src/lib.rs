@@ -3,7 +3,7 @@
 //! [`GoalSetRollouts`], MPPI's batched cost over MuJoCo rollouts and the paper's goal-set cost.
 //!
 //! ```
-//! use subdiff_dynamics::{ControlConfig, Model, RolloutPool, Simulator};
+//! use subdiff_dynamics::{ControlConfig, Model, RolloutPool, Rollouts, Simulator};
 //! use subdiff_mppi::{GoalSetConfig, Mppi, MppiConfig};
 //! use subdiff_planner::GoalSetRollouts;
 //!
@@ -18,9 +18,10 @@
 //! let config = MppiConfig { num_samples: 16, horizon: 5, ..MppiConfig::default() };
 //! let mut mppi = Mppi::new(config)?;
 //! let before = subdiff_mppi::stacked_distance(&sim.observe().stacked_keypoints(), &goal);
+//! let mut buffer = Rollouts::new(16, 5, model.num_keypoints());
 //! let mut previous = [0.0; 3];
 //! for _ in 0..5 {
-//!     let mut cost = GoalSetRollouts::new(&pool, 16, 5, &GoalSetConfig::default(), &subgoals, &no_obstacles, previous);
+//!     let mut cost = GoalSetRollouts::new(&pool, &mut buffer, &GoalSetConfig::default(), &subgoals, &no_obstacles, previous);
 //!     let command = mppi.command(&sim.state(), &mut cost)?;
 //!     previous = sim.step([command.actions[0], command.actions[1], command.actions[2]])?;
 //! }

@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use subdiff_dynamics::{Model, Observation, PhysicsState, RolloutPool};
+use subdiff_dynamics::{Model, Observation, PhysicsState, RolloutPool, Rollouts};
 use subdiff_mppi::{GoalSetConfig, Mppi, MppiConfig};
 use subdiff_sdf::Scene;
 use subdiff_tasks::{PlanStep, Planner};
@@ -13,6 +13,7 @@ use crate::rollout_cost::GoalSetRollouts;
 /// MPPI towards the final goal only.
 pub struct MppiPlanner {
     pool: RolloutPool,
+    rollouts: Rollouts,
     config: MppiConfig,
     goal_set: GoalSetConfig,
     mppi: Mppi,
@@ -32,6 +33,7 @@ impl MppiPlanner {
         let pool = RolloutPool::new(model, threads).map_err(|e| e.to_string())?;
         let mppi = Mppi::new(config.clone()).map_err(|e| e.to_string())?;
         Ok(Self {
+            rollouts: Rollouts::new(config.num_samples, config.horizon, model.num_keypoints()),
             pool,
             config,
             goal_set,
@@ -67,11 +69,9 @@ impl Planner for MppiPlanner {
         _step: usize,
     ) -> Result<PlanStep, String> {
         let began = Instant::now();
-        let (k, h) = (self.config.num_samples, self.config.horizon);
         let mut cost = GoalSetRollouts::new(
             &self.pool,
-            k,
-            h,
+            &mut self.rollouts,
             &self.goal_set,
             &self.subgoals,
             &self.scene,

@@ -9,26 +9,26 @@ use subdiff_sdf::SignedDistance;
 /// Rollouts in MuJoCo scored against the remaining subgoals and a scene's signed distance.
 pub struct GoalSetRollouts<'a, D: ?Sized> {
     pool: &'a RolloutPool,
-    rollouts: Rollouts,
+    rollouts: &'a mut Rollouts,
     cost: GoalSetCost<'a, D>,
     previous: [f64; 3],
 }
 
 impl<'a, D: SignedDistance + ?Sized> GoalSetRollouts<'a, D> {
-    /// Scores `samples` × `horizon` rollouts of `pool` towards `subgoals` (remaining chain,
-    /// final goal last, each K × 3 values) around the solids of `sdf`; `previous` is the last
-    /// executed command (u₋₁ of the smoothness term; zero at the start of an episode).
+    /// Scores rollouts of `pool` (into the caller's `rollouts` buffer, whose N and H are
+    /// MPPI's K and H, reused across steps) towards `subgoals` (remaining chain, final goal
+    /// last, each K × 3 values) around the solids of `sdf`; `previous` is the last executed
+    /// command (u₋₁ of the smoothness term; zero at the start of an episode).
     pub fn new(
         pool: &'a RolloutPool,
-        samples: usize,
-        horizon: usize,
+        rollouts: &'a mut Rollouts,
         config: &GoalSetConfig,
         subgoals: &'a [Vec<f64>],
         sdf: &'a D,
         previous: [f64; 3],
     ) -> Self {
         Self {
-            rollouts: Rollouts::new(samples, horizon, pool.model().num_keypoints()),
+            rollouts,
             pool,
             cost: GoalSetCost::new(config, subgoals, sdf),
             previous,
@@ -37,7 +37,7 @@ impl<'a, D: SignedDistance + ?Sized> GoalSetRollouts<'a, D> {
 
     /// The rollouts of the last evaluation (keypoints `[K,H,K×3]`, gripper `[K,H,3]`).
     pub fn rollouts(&self) -> &Rollouts {
-        &self.rollouts
+        self.rollouts
     }
 }
 
@@ -54,8 +54,8 @@ impl<D: SignedDistance + ?Sized> BatchCost<PhysicsState> for GoalSetRollouts<'_,
             );
         }
         self.pool
-            .rollout(start, controls.as_slice(), &mut self.rollouts)?;
-        let r = &self.rollouts;
+            .rollout(start, controls.as_slice(), self.rollouts)?;
+        let r = &*self.rollouts;
         self.cost
             .batch_costs(r.keypoints(), r.gripper(), controls, &self.previous, costs);
         for (cost, divergence) in costs.iter_mut().zip(r.divergence()) {
