@@ -10,6 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use subdiff_dataset::Dataset;
 
 /// A batch of pairs: states `[N, D]` flattened, and labels `[N]`.
+#[derive(Default)]
 pub struct PairBatch {
     /// The first states.
     pub a: Vec<f32>,
@@ -38,11 +39,7 @@ pub fn training_pairs(
     rng: &mut ChaCha8Rng,
 ) -> PairBatch {
     let horizon = dataset.horizon();
-    let mut batch = PairBatch {
-        a: Vec::new(),
-        b: Vec::new(),
-        labels: Vec::new(),
-    };
+    let mut batch = PairBatch::default();
     for _ in 0..count {
         let i = ids[rng.random_range(0..ids.len())];
         let t = rng.random_range(0..horizon);
@@ -77,11 +74,7 @@ pub fn evaluation_pairs(
     rng: &mut ChaCha8Rng,
 ) -> PairBatch {
     let horizon = dataset.horizon();
-    let mut batch = PairBatch {
-        a: Vec::new(),
-        b: Vec::new(),
-        labels: Vec::new(),
-    };
+    let mut batch = PairBatch::default();
     for _ in 0..count {
         let i = ids[rng.random_range(0..ids.len())];
         let gap = rng.random_range(1..bins.min(horizon + 1));
