@@ -7,7 +7,6 @@ against the criterion estimates of the same run.
 """
 
 import argparse
-import json
 import os
 import platform
 import statistics
@@ -16,6 +15,8 @@ import time
 import mujoco
 import numpy as np
 from mujoco import rollout
+
+from criterion import criterion_seconds
 
 SAMPLES, HORIZON, SUBSTEPS = 80, 10, 10
 
@@ -52,16 +53,6 @@ def time_rollout(model, threads, repeats):
         seconds.append(time.perf_counter() - began)
     rollout.shutdown_persistent_pool()
     return SAMPLES * nstep / statistics.median(seconds)
-
-
-def criterion_seconds(directory, bench):
-    """The median time of a criterion benchmark of this run, or None if it did not run."""
-    path = os.path.join(directory, *bench.split("/"), "new", "estimates.json")
-    try:
-        with open(path) as f:
-            return json.load(f)["median"]["point_estimate"] * 1e-9
-    except FileNotFoundError:
-        return None
 
 
 def criterion_rate(directory, bench):

@@ -1,16 +1,26 @@
 #!/usr/bin/env bash
-# The MuJoCo peer of the rollout benchmark: sets up its own virtual environment (in target/,
-# reused across runs), times mujoco.rollout on the batch of benches/rollout.rs, and prints the
-# side-by-side table with the criterion results of the same `cargo xtask bench` run.
+# The Python peers of the benchmarks, run after criterion in `cargo xtask bench`:
+#   run.sh rollout     mujoco.rollout on the batch of benches/rollout.rs
+#   run.sh unet_train  the PyTorch twin of crates/diffusion/benches/train_step.rs
+# Each peer has its own virtual environment in target/peer/<peer> (reused across runs; torch
+# from PyPI brings its CUDA wheels, about 5 GB, unused on the CPU), times the peer, and prints
+# the side-by-side table with the criterion results of the same run.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
-venv="$root/target/peer-venv"
+peer=${1:?usage: run.sh rollout|unet_train [args]}
+shift
+case "$peer" in
+  rollout) args=(--model "$root/assets/models/chain.xml") ;;
+  unet_train) args=() ;;
+  *) echo "peer: unknown peer '$peer' (rollout, unet_train)" >&2; exit 2 ;;
+esac
+venv="$root/target/peer/$peer"
 python=${PYTHON:-python3}
 if [ ! -x "$venv/bin/python" ]; then
   "$python" -m venv "$venv" || { echo "peer: cannot create a virtual environment with $python (Debian: apt install python3-venv)" >&2; exit 1; }
 fi
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$here/requirements.txt" \
-  || { echo "peer: pip could not install $here/requirements.txt (is PyPI reachable?)" >&2; exit 1; }
-exec "$venv/bin/python" "$here/rollout.py" \
-  --model "$root/assets/models/chain.xml" --criterion "$root/target/criterion" "$@"
+requirements="$here/$peer.requirements.txt"
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$requirements" \
+  || { echo "peer: pip could not install $requirements (is PyPI reachable?)" >&2; exit 1; }
+exec "$venv/bin/python" "$here/$peer.py" "${args[@]}" --criterion "$root/target/criterion" "$@"

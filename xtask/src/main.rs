@@ -16,8 +16,9 @@ cargo xtask <command> [args...]
 Commands:
   setup             fetch MuJoCo 3.17.0 into .mujoco/lib (idempotent)
   test [args]       setup, then `cargo test --workspace [args]`
-  bench [args]      setup, then every criterion benchmark (`cargo bench --workspace [args]`), the
-                    MuJoCo Python peer; prints the side-by-side table
+  bench [args]      setup, then every criterion benchmark (`cargo bench --workspace [args]`),
+                    then the Python peers (mujoco.rollout, PyTorch); prints the side-by-side
+                    tables
   <other> [args]    setup, then the `subdiff` binary (release build): demo, collect,
                     merge, eval, testset; `cargo xtask <other> --help` for its options
   help              this text
@@ -52,7 +53,7 @@ fn run() -> Result<()> {
         "bench" => {
             mujoco::setup(&root)?;
             cargo(&root, &["bench", "--workspace"], &rest)?;
-            peer(&root)
+            peers(&root)
         }
         _ => {
             mujoco::setup(&root)?;
@@ -74,16 +75,20 @@ fn run() -> Result<()> {
     }
 }
 
-/// Runs the MuJoCo Python peer of the rollout benchmark and prints the side-by-side table.
-fn peer(root: &Path) -> Result<()> {
+/// Runs the Python peers of the benchmarks (MuJoCo's rollout, PyTorch's train step), each
+/// printing its side-by-side table.
+fn peers(root: &Path) -> Result<()> {
     let script = root.join("benches").join("peer").join("run.sh");
-    let status = Command::new("bash")
-        .arg(&script)
-        .current_dir(root)
-        .status()
-        .with_context(|| format!("cannot run {}", script.display()))?;
-    if !status.success() {
-        bail!("{} failed ({status})", script.display());
+    for peer in ["rollout", "unet_train"] {
+        let status = Command::new("bash")
+            .arg(&script)
+            .arg(peer)
+            .current_dir(root)
+            .status()
+            .with_context(|| format!("cannot run {}", script.display()))?;
+        if !status.success() {
+            bail!("{} {peer} failed ({status})", script.display());
+        }
     }
     Ok(())
 }

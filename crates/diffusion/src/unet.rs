@@ -10,10 +10,9 @@
 //! scene feature), the per-position conditioning `[B, C_l, M]` (the previous level's encoded
 //! and interpolated chain); the output is ε̂, `[B, D, M]`.
 
-use candle_core::{D, Module, Tensor};
-use candle_nn::GroupNorm;
+use candle_core::{D, Tensor};
 use serde::{Deserialize, Serialize};
-use subdiff_nn::{Params, conv1d as convolve, mish};
+use subdiff_nn::{Params, conv1d as convolve, group_norm as normalize, mish};
 
 use crate::error::{DiffusionError, Result};
 use crate::interpolation::{even_positions, interpolation_matrix};
@@ -354,13 +353,28 @@ fn conv1d(
     Ok(Conv1d { weight, bias })
 }
 
+/// GroupNorm with a learnt affine map, through [`subdiff_nn::group_norm`].
+struct GroupNorm {
+    weight: Tensor,
+    bias: Tensor,
+    groups: usize,
+}
+
+impl GroupNorm {
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        Ok(normalize(x, &self.weight, &self.bias, self.groups, 1e-5)?)
+    }
+}
+
 fn group_norm(
     params: &mut Params,
     name: &str,
     channels: usize,
     groups: usize,
 ) -> Result<GroupNorm> {
-    let weight = params.constant(&format!("{name}.weight"), &[channels], 1.0)?;
-    let bias = params.constant(&format!("{name}.bias"), &[channels], 0.0)?;
-    Ok(GroupNorm::new(weight, bias, channels, groups, 1e-5)?)
+    Ok(GroupNorm {
+        weight: params.constant(&format!("{name}.weight"), &[channels], 1.0)?,
+        bias: params.constant(&format!("{name}.bias"), &[channels], 0.0)?,
+        groups,
+    })
 }

@@ -16,6 +16,9 @@ pub enum NnError {
         /// The cause.
         source: std::io::Error,
     },
+    /// Tensors of shapes an op cannot take.
+    #[error("{0}")]
+    Shape(String),
     /// A checkpoint that is malformed, of another version, or of another model.
     #[error("{path}: {problem}")]
     Checkpoint {

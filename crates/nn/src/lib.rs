@@ -6,7 +6,8 @@
 //! - [`AdamW`]: with explicit weight decay and saveable moments;
 //! - [`Normalizer`]: per-feature statistics stored with the model;
 //! - [`checkpoint`]: safetensors + TOML with a format version, written atomically;
-//! - [`mish`]: a Mish whose gradient stays finite for large inputs;
+//! - [`mish`] and [`group_norm`]: fused ops (one pass forward, one back), Mish's gradient
+//!   finite for large inputs;
 //! - [`conv1d`]: a 1-D convolution with correct kernel gradients for batches (candle 0.11's
 //!   CPU `conv1d` gets them wrong when the batch has more than one chain).
 //!
@@ -36,6 +37,8 @@ mod adamw;
 pub mod checkpoint;
 mod conv;
 mod error;
+mod kernel;
+mod norm;
 mod normalizer;
 mod params;
 
@@ -43,5 +46,6 @@ pub use activation::mish;
 pub use adamw::{AdamW, AdamWConfig};
 pub use conv::conv1d;
 pub use error::{NnError, Result};
+pub use norm::group_norm;
 pub use normalizer::Normalizer;
 pub use params::Params;

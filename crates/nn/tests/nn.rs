@@ -214,3 +214,96 @@ fn conv1d_matches_candle_forward_and_finite_differences_backward_for_batches() {
         );
     }
 }
+
+/// Uniform values in [−scale, scale] from a seeded stream.
+fn seeded(shape: &[usize], seed: u64, scale: f32) -> Tensor {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let n: usize = shape.iter().product();
+    let values: Vec<f32> = (0..n).map(|_| rng.random_range(-scale..scale)).collect();
+    Tensor::from_vec(values, shape, &Device::Cpu).unwrap()
+}
+
+fn max_difference(a: &Tensor, b: &Tensor) -> f32 {
+    (a - b)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .max(0)
+        .unwrap()
+        .to_scalar()
+        .unwrap()
+}
+
+#[test]
+fn fused_group_norm_matches_candle_nn_forward_and_backward() {
+    let (batch, channels, length, groups) = (3, 8, 5, 4);
+    let x = Var::from_tensor(&seeded(&[batch, channels, length], 1, 2.0)).unwrap();
+    let w = Var::from_tensor(&seeded(&[channels], 2, 1.5)).unwrap();
+    let b = Var::from_tensor(&seeded(&[channels], 3, 1.0)).unwrap();
+    let probe = seeded(&[batch, channels, length], 4, 1.0);
+    let ours = subdiff_nn::group_norm(&x, &w, &b, groups, 1e-5).unwrap();
+    let reference = candle_nn::GroupNorm::new(
+        w.as_tensor().clone(),
+        b.as_tensor().clone(),
+        channels,
+        groups,
+        1e-5,
+    )
+    .unwrap();
+    let theirs = candle_core::Module::forward(&reference, x.as_tensor()).unwrap();
+    assert!(max_difference(&ours, &theirs) < 1e-5);
+    let ours = (ours * &probe)
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        .backward()
+        .unwrap();
+    let theirs = (theirs * &probe)
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        .backward()
+        .unwrap();
+    for (name, var) in [("x", &x), ("weight", &w), ("bias", &b)] {
+        let (a, b) = (ours.get(var).unwrap(), theirs.get(var).unwrap());
+        assert!(max_difference(a, b) < 1e-4, "d{name}: {a} vs {b}");
+    }
+    // A transposed (non-contiguous) input gives the same values as its contiguous copy.
+    let t = seeded(&[batch, length, channels], 5, 1.0)
+        .transpose(1, 2)
+        .unwrap();
+    let (a, b) = (
+        subdiff_nn::group_norm(&t, &w, &b, groups, 1e-5).unwrap(),
+        subdiff_nn::group_norm(&t.contiguous().unwrap(), &w, &b, groups, 1e-5).unwrap(),
+    );
+    assert_eq!(max_difference(&a, &b), 0.0);
+    assert!(matches!(
+        subdiff_nn::group_norm(x.as_tensor(), &w, &b, 3, 1e-5),
+        Err(NnError::Shape(_))
+    ));
+}
+
+#[test]
+fn fused_mish_gradient_matches_finite_differences() {
+    let x = Var::from_tensor(&seeded(&[64], 6, 6.0)).unwrap();
+    let probe = seeded(&[64], 7, 1.0);
+    let loss = |x: &Tensor| (mish(x).unwrap() * &probe).unwrap().sum_all().unwrap();
+    let grads = loss(x.as_tensor()).backward().unwrap();
+    let analytic = grads.get(&x).unwrap().to_vec1::<f32>().unwrap();
+    let values = x.as_tensor().to_vec1::<f32>().unwrap();
+    let probe = probe.to_vec1::<f32>().unwrap();
+    let f = |v: f64| v * v.exp().ln_1p().tanh();
+    for (i, (&v, &p)) in values.iter().zip(&probe).enumerate() {
+        let h = 1e-4;
+        let (v, p) = (v as f64, p as f64);
+        let numeric = p * (f(v + h) - f(v - h)) / (2.0 * h);
+        assert!(
+            (analytic[i] as f64 - numeric).abs() < 1e-4,
+            "x = {v}: {} vs {numeric}",
+            analytic[i]
+        );
+    }
+}
