@@ -108,7 +108,11 @@ pub fn denoising_loss(
 pub enum Sampler {
     /// Ancestral DDPM over all K steps.
     Ddpm,
-    /// Deterministic DDIM (η = 0) over this many evenly spaced steps.
+    /// Deterministic DDIM (η = 0) over n evenly spaced steps 1 + iK/n, i = n − 1 … 0 (for
+    /// K = 100, n = 10: 91, 81, …, 1). The spacing leaves out the schedule's last steps,
+    /// whose ᾱ is nearly 0 (β is clipped to β_max there): a deterministic first step from
+    /// there multiplies the network's error by 1/√ᾱ, and on the toy task sent one chain in
+    /// five off the data (see `tests/toy.rs`).
     Ddim(usize),
 }
 
@@ -136,9 +140,7 @@ pub fn sample(
         Sampler::Ddpm => (1..=k_max).rev().collect(),
         Sampler::Ddim(n) => {
             let n = n.clamp(1, k_max);
-            let mut s: Vec<usize> = (0..n)
-                .map(|i| 1 + (i * (k_max - 1)) / (n - 1).max(1))
-                .collect();
+            let mut s: Vec<usize> = (0..n).map(|i| 1 + (i * k_max) / n).collect();
             s.dedup();
             s.reverse();
             s

@@ -80,7 +80,7 @@ fn sampled_chains_keep_their_ends_at_every_step() {
         assert_eq!(out.dims(), [3, 2, 5]);
         let expected: Vec<usize> = match sampler {
             Sampler::Ddpm => (1..=20).rev().collect(),
-            Sampler::Ddim(_) => vec![20, 15, 10, 5, 1],
+            Sampler::Ddim(_) => vec![17, 13, 9, 5, 1],
         };
         assert_eq!(steps, expected);
         // The same seed, the same chains.

@@ -1,16 +1,16 @@
 //! The toy 2-D task: chains of points from (−1, 0) to (1, 0) around an obstacle at the
 //! origin, half of them going round above ("left") and half below ("right"). Trained on
-//! them, the previous level decides the way round for at least 90% of the chains.
-//!
-//! Still open (see the diffusion issue): the support criterion (90% of sampled points near
-//! the data) and the split without coarse-to-fine conditioning are not yet met at a
-//! test-sized training budget (after 2,000 steps, 78% of points within 0.2 with the EMA
-//! weights, 69% with the raw ones).
+//! them (a few thousand steps of a small net, with the EMA weights), with both samplers:
+//! - the previous level decides the way round for at least 90% of the finer chains;
+//! - at least 90% of the sampled points lie within 0.1 of the data's support (the arcs' band;
+//!   the arcs are 0.5 to 1 high, the two ways round at least 1 apart);
+//! - with the coarse-to-fine conditioning off, the split follows the data's half and half.
 
 use candle_core::Device;
 use subdiff_dataset::{Dataset, DatasetMeta, Trajectory};
 use subdiff_diffusion::{
-    DiffuserConfig, DiffusionTrainer, Sampler, ScheduleConfig, TrainConfig, UnetConfig,
+    DiffuserConfig, DiffusionTrainer, Sampler, ScheduleConfig, SubgoalDiffuser, TrainConfig,
+    UnetConfig,
 };
 use subdiff_nn::AdamWConfig;
 
@@ -60,10 +60,7 @@ fn config(coarse_to_fine: bool) -> TrainConfig {
                 kernel: 3,
                 groups: 8,
             },
-            schedule: ScheduleConfig {
-                steps: 20,
-                ..Default::default()
-            },
+            schedule: ScheduleConfig::default(),
             hierarchy: vec![2, 3, 5],
             encoder_hidden: 32,
             coarse_to_fine,
@@ -75,57 +72,132 @@ fn config(coarse_to_fine: bool) -> TrainConfig {
             ..Default::default()
         },
         batch_size: 32,
-        steps: 700,
+        steps: 4000,
         ema_decay: 0.99,
         seed: 4,
     }
 }
 
-#[test]
-fn the_previous_level_decides_the_way_round() {
+/// The distance from `p` to the data's support, the band of arcs y = ±h (1 − x²), h in
+/// [0.5, 1], z = 0 (to its nearest point on a grid of 0.005 in x and 0.01 in h).
+fn support_distance(p: &[f32]) -> f32 {
+    let mut best = f32::MAX;
+    for side in [-1.0f32, 1.0] {
+        for h in (0..=50).map(|i| 0.5 + 0.01 * i as f32) {
+            for x in (0..=400).map(|i| -1.0 + 0.005 * i as f32) {
+                let y = side * h * (1.0 - x * x);
+                best = best.min(((p[0] - x).powi(2) + (p[1] - y).powi(2) + p[2] * p[2]).sqrt());
+            }
+        }
+    }
+    best
+}
+
+/// Trains for `steps` steps, checks that the loss fell, and returns the EMA model.
+fn trained(coarse_to_fine: bool, steps: usize) -> SubgoalDiffuser {
     let dataset = toy_dataset();
-    let device = Device::Cpu;
-    let mut trainer =
-        DiffusionTrainer::new(&config(true), &dataset, (0..64).collect(), &device).unwrap();
-    let first: f32 = (0..20).map(|_| trainer.step().unwrap()).sum::<f32>() / 20.0;
-    for _ in 20..1980 {
+    let mut trainer = DiffusionTrainer::new(
+        &config(coarse_to_fine),
+        &dataset,
+        (0..64).collect(),
+        &Device::Cpu,
+    )
+    .unwrap();
+    let mean_loss = |trainer: &mut DiffusionTrainer| -> f32 {
+        (0..20).map(|_| trainer.step().unwrap()).sum::<f32>() / 20.0
+    };
+    let first = mean_loss(&mut trainer);
+    for _ in 40..steps {
         trainer.step().unwrap();
     }
-    let last: f32 = (0..20).map(|_| trainer.step().unwrap()).sum::<f32>() / 20.0;
-    assert!(last < 0.6 * first, "loss {first} -> {last}");
+    let last = mean_loss(&mut trainer);
+    eprintln!("coarse-to-fine {coarse_to_fine}: loss {first:.3} -> {last:.3}");
+    assert!(last < 0.3 * first, "loss {first} -> {last}");
+    trainer.ema_model().unwrap()
+}
 
-    let model = trainer.ema_model().unwrap();
+const SAMPLES: usize = 100;
+/// The stated distance of the support criterion.
+const NEAR: f32 = 0.1;
+
+/// 100 chains of 5 from (−1, 0) to (1, 0), refining a coarse chain through (0, 0.8 · side).
+fn refine(model: &SubgoalDiffuser, side: f32, sampler: Sampler) -> Vec<Vec<Vec<f32>>> {
     let (start, goal) = ([-1.0f32, 0.0, 0.0], [1.0f32, 0.0, 0.0]);
-    for (side, label) in [(1.0f32, "above"), (-1.0, "below")] {
-        let coarse = vec![start.to_vec(), vec![0.0, 0.8 * side, 0.0], goal.to_vec()];
-        let chains = model
-            .sample_level(
-                &start,
-                &goal,
-                &coarse,
-                &[0.0, 0.5, 1.0],
-                5,
-                50,
-                Sampler::Ddim(10),
-                11,
-            )
-            .unwrap();
-        let agree = chains
-            .iter()
-            .filter(|c| c[1..4].iter().map(|s| s[1]).sum::<f32>() * side > 0.0)
-            .count();
+    let coarse = vec![start.to_vec(), vec![0.0, 0.8 * side, 0.0], goal.to_vec()];
+    let chains = model
+        .sample_level(
+            &start,
+            &goal,
+            &coarse,
+            &[0.0, 0.5, 1.0],
+            5,
+            SAMPLES,
+            sampler,
+            11,
+        )
+        .unwrap();
+    assert!(chains.iter().flatten().flatten().all(|v| v.is_finite()));
+    chains
+}
+
+/// Chains whose inner points lie above the obstacle on the whole (y summed > 0).
+fn above(chains: &[Vec<Vec<f32>>]) -> usize {
+    chains
+        .iter()
+        .filter(|c| c[1..4].iter().map(|s| s[1]).sum::<f32>() > 0.0)
+        .count()
+}
+
+/// The fraction of inner points within [`NEAR`] of the support.
+fn near_support(chains: &[Vec<Vec<f32>>]) -> f64 {
+    let inner: Vec<f32> = chains
+        .iter()
+        .flat_map(|c| c[1..4].iter().map(|p| support_distance(p)))
+        .collect();
+    inner.iter().filter(|&&d| d < NEAR).count() as f64 / inner.len() as f64
+}
+
+#[test]
+fn the_previous_level_decides_the_way_round_and_samples_stay_on_the_data() {
+    let model = trained(true, 4000);
+    for sampler in [Sampler::Ddim(10), Sampler::Ddpm] {
+        for (side, label) in [(1.0f32, "above"), (-1.0, "below")] {
+            let chains = refine(&model, side, sampler);
+            let agree = if side > 0.0 {
+                above(&chains)
+            } else {
+                SAMPLES - above(&chains)
+            };
+            assert!(
+                agree >= 90,
+                "{sampler:?}, conditioned {label}: {agree} of {SAMPLES} chains go {label}"
+            );
+            let near = near_support(&chains);
+            eprintln!("{sampler:?}, {label}: {agree} of {SAMPLES} follow, {near:.2} near the data");
+            assert!(
+                near >= 0.9,
+                "{sampler:?}, {label}: {near:.2} of the points within {NEAR} of the data"
+            );
+        }
+    }
+}
+
+#[test]
+fn without_coarse_to_fine_the_split_follows_the_data() {
+    let model = trained(false, 3000);
+    for sampler in [Sampler::Ddim(10), Sampler::Ddpm] {
+        // The coarse chain goes above; without the conditioning it must not matter.
+        let chains = refine(&model, 1.0, sampler);
+        let share = above(&chains);
+        eprintln!("{sampler:?}, no coarse-to-fine: {share} of {SAMPLES} above");
         assert!(
-            agree >= 45,
-            "conditioned {label}: {agree} of 50 chains go {label}"
-        );
-        assert!(
-            chains
-                .iter()
-                .flatten()
-                .flatten()
-                .all(|v| v.is_finite() && v.abs() < 10.0)
+            (30..=70).contains(&share),
+            "{sampler:?}: {share} of {SAMPLES} go above, the data half"
         );
     }
+    let near = near_support(&refine(&model, 1.0, Sampler::Ddpm));
+    eprintln!("DDPM, no coarse-to-fine: {near:.2} near the data");
+    assert!(near >= 0.9, "DDPM: {near:.2} of the points near the data");
 }
 
 #[test]
