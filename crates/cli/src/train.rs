@@ -128,6 +128,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let mut diffusion = config.diffusion.clone();
     let d = dataset.num_keypoints() * 3;
     diffusion.model.unet.state_dim = d;
+    anyhow::ensure!(
+        diffusion.model.scene_dim == 0,
+        "{}: scene_dim = {}, but `train` has no scene encoder yet to compute the features",
+        config_path.display(),
+        diffusion.model.scene_dim
+    );
     diffusion.model.unet.global_dim = 2 * d;
     let ids = split(&dataset, config.reachability.holdout_every, false);
     let dir = out.join("diffuser");

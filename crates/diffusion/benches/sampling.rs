@@ -4,7 +4,7 @@
 
 use candle_core::Device;
 use criterion::{Criterion, criterion_group, criterion_main};
-use subdiff_diffusion::{DiffuserConfig, Sampler, SubgoalDiffuser, even_positions};
+use subdiff_diffusion::{DiffuserConfig, LevelQuery, Sampler, SubgoalDiffuser, even_positions};
 use subdiff_nn::{Normalizer, Params};
 
 fn sampling(c: &mut Criterion) {
@@ -17,17 +17,16 @@ fn sampling(c: &mut Criterion) {
     let run_hierarchy = |samples: usize| {
         let mut previous = vec![start.clone(), goal.clone()];
         for &m in &hierarchy[1..] {
+            let query = LevelQuery {
+                o_cur: &start,
+                o_goal: &goal,
+                previous: &previous,
+                positions: &even_positions(previous.len()),
+                length: m,
+                scene: None,
+            };
             let chains = model
-                .sample_level(
-                    &start,
-                    &goal,
-                    &previous,
-                    &even_positions(previous.len()),
-                    m,
-                    samples,
-                    Sampler::Ddim(10),
-                    1,
-                )
+                .sample_level(&query, samples, Sampler::Ddim(10), 1)
                 .unwrap();
             previous = chains[0].clone();
         }
@@ -38,18 +37,15 @@ fn sampling(c: &mut Criterion) {
     let coarse: Vec<Vec<f32>> = (0..9).map(|i| vec![0.01 * i as f32; d]).collect();
     group.bench_function("chain17_ddim10", |b| {
         b.iter(|| {
-            model
-                .sample_level(
-                    &start,
-                    &goal,
-                    &coarse,
-                    &even_positions(9),
-                    17,
-                    1,
-                    Sampler::Ddim(10),
-                    1,
-                )
-                .unwrap()
+            let query = LevelQuery {
+                o_cur: &start,
+                o_goal: &goal,
+                previous: &coarse,
+                positions: &even_positions(9),
+                length: 17,
+                scene: None,
+            };
+            model.sample_level(&query, 1, Sampler::Ddim(10), 1).unwrap()
         })
     });
     group.bench_function("hierarchy_2_to_17_ddim10", |b| b.iter(|| run_hierarchy(1)));

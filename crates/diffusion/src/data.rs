@@ -22,6 +22,8 @@ pub struct LevelBatch {
     pub target: Tensor,
     /// The conditioning.
     pub previous: Tensor,
+    /// The dataset trajectory of each chain.
+    pub trajectories: Vec<usize>,
 }
 
 /// The indices of `m` evenly spaced states from `start` to `end`, rounded.
@@ -53,8 +55,10 @@ pub fn level_batch(
         Vec::with_capacity(size * m * d),
         Vec::with_capacity(size * m_prev * d),
     );
+    let mut trajectories = Vec::with_capacity(size);
     for _ in 0..size {
         let i = ids[rng.random_range(0..ids.len())];
+        trajectories.push(i);
         let start = rng.random_range(0..=horizon + 1 - m);
         let end = rng.random_range(start + m - 1..=horizon);
         for t in even_indices(start, end, m) {
@@ -80,5 +84,6 @@ pub fn level_batch(
         level,
         target,
         previous: (previous + noise)?,
+        trajectories,
     })
 }

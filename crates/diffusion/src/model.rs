@@ -4,9 +4,10 @@
 //! level l by an interpolation matrix from the previous level's fractional positions (evenly
 //! spaced in training; redistributed by reachability at inference).
 //!
-//! States enter normalised (the dataset's statistics, stored with the model). With
-//! `coarse_to_fine` off, the per-position conditioning is zero: the paper's "w/o
-//! coarse-to-fine" ablation.
+//! States enter normalised (the dataset's statistics, stored with the model). The global
+//! conditioning is (o_cur, o_G) and, when `scene_dim` > 0, a scene feature of that size (the
+//! SDF scene encoder's output, supplied by the caller). With `coarse_to_fine` off, the
+//! per-position conditioning is zero: the paper's "w/o coarse-to-fine" ablation.
 
 use candle_core::{DType, Tensor};
 use serde::{Deserialize, Serialize};
@@ -22,8 +23,11 @@ use crate::unet::{TemporalUnet, UnetConfig};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DiffuserConfig {
-    /// The network (its `local_dim` is f_φ's latent size; `global_dim` must be 2 × state_dim).
+    /// The network (its `local_dim` is f_φ's latent size; `global_dim` must be
+    /// 2 × state_dim + scene_dim).
     pub unet: UnetConfig,
+    /// Size of the optional scene feature in the global conditioning (0: none).
+    pub scene_dim: usize,
     /// The noise schedule.
     pub schedule: ScheduleConfig,
     /// Chain lengths per level, M₀ = 2 first (paper: 2, 3, 5, 7, 9, 17).
@@ -44,6 +48,7 @@ impl Default for DiffuserConfig {
     fn default() -> Self {
         Self {
             unet: UnetConfig::default(),
+            scene_dim: 0,
             schedule: ScheduleConfig::default(),
             hierarchy: vec![2, 3, 5, 7, 9, 17],
             encoder_hidden: 64,
@@ -59,10 +64,11 @@ impl DiffuserConfig {
     pub fn validate(&self) -> Result<()> {
         self.unet.validate()?;
         let fail = |m: String| Err(DiffusionError::Config(m));
-        if self.unet.global_dim != 2 * self.unet.state_dim {
+        let global = 2 * self.unet.state_dim + self.scene_dim;
+        if self.unet.global_dim != global {
             return fail(format!(
-                "global_dim must be 2 × state_dim = {}",
-                2 * self.unet.state_dim
+                "global_dim is {}, but 2 × state_dim + scene_dim = {global}",
+                self.unet.global_dim
             ));
         }
         if self.hierarchy.len() < 2
@@ -179,16 +185,26 @@ impl SubgoalDiffuser {
         Ok(latents.broadcast_matmul(&r.t()?)?)
     }
 
-    /// The global conditioning `[B, 2D]` from the chains' normalised ends `[B, D, M]`.
-    pub fn global_conditioning(&self, chains: &Tensor) -> Result<Tensor> {
-        let m = chains.dim(2)?;
-        Ok(Tensor::cat(
-            &[
-                chains.narrow(2, 0, 1)?.squeeze(2)?,
-                chains.narrow(2, m - 1, 1)?.squeeze(2)?,
-            ],
-            1,
-        )?)
+    /// The global conditioning `[B, 2D + S]`: the chains' normalised ends (from `chains`
+    /// `[B, D, M]`), then the scene features `[B, S]`, required exactly when S = `scene_dim`
+    /// > 0.
+    pub fn global_conditioning(&self, chains: &Tensor, scene: Option<&Tensor>) -> Result<Tensor> {
+        let (batch, _, m) = chains.dims3()?;
+        let mut parts = vec![
+            chains.narrow(2, 0, 1)?.squeeze(2)?,
+            chains.narrow(2, m - 1, 1)?.squeeze(2)?,
+        ];
+        match (scene, self.config.scene_dim) {
+            (None, 0) => {}
+            (Some(scene), s) if s > 0 && scene.dims() == [batch, s] => parts.push(scene.clone()),
+            (scene, s) => {
+                return Err(DiffusionError::Shape(format!(
+                    "the model takes scene features of size {s} ([{batch}, {s}], or none for 0), got {:?}",
+                    scene.map(Tensor::dims)
+                )));
+            }
+        }
+        Ok(Tensor::cat(&parts, 1)?)
     }
 
     /// The network with a batch's conditioning: `global` from [`Self::global_conditioning`],
@@ -201,22 +217,33 @@ impl SubgoalDiffuser {
         }
     }
 
-    /// Level l: M states from `o_cur` to `o_goal` (D values each, metres), refining the
-    /// previous level `previous` (M_prev states, metres) placed at `positions` in [0, 1];
-    /// `samples` chains, `[samples, M, D]` in metres.
-    #[allow(clippy::too_many_arguments)]
+    /// Samples chains of one level for `query`: `samples` chains, `[samples, M, D]` in metres.
     pub fn sample_level(
         &self,
-        o_cur: &[f32],
-        o_goal: &[f32],
-        previous: &[Vec<f32>],
-        positions: &[f64],
-        length: usize,
+        query: &LevelQuery,
         samples: usize,
         sampler: Sampler,
         seed: u64,
     ) -> Result<Vec<Vec<Vec<f32>>>> {
         let d = self.config.unet.state_dim;
+        let length = query.length;
+        if length < 2 || query.previous.len() < 2 || samples == 0 {
+            return Err(DiffusionError::Shape(format!(
+                "a level needs M >= 2, a previous level of >= 2 states and samples >= 1: got M = {length}, {} states, {samples} samples",
+                query.previous.len()
+            )));
+        }
+        let states = || {
+            [query.o_cur, query.o_goal]
+                .into_iter()
+                .chain(query.previous.iter().map(Vec::as_slice))
+        };
+        if let Some(bad) = states().find(|s| s.len() != d) {
+            return Err(DiffusionError::Shape(format!(
+                "states must have {d} values, one has {}",
+                bad.len()
+            )));
+        }
         let device = self.unet.params().device();
         let to_chain = |states: Vec<&[f32]>| -> Result<Tensor> {
             let m = states.len();
@@ -228,12 +255,16 @@ impl SubgoalDiffuser {
                 .transpose(1, 2)?
                 .repeat((samples, 1, 1))?)
         };
-        let mut ends_states: Vec<&[f32]> = vec![o_cur; length];
-        ends_states[length - 1] = o_goal;
+        let mut ends_states: Vec<&[f32]> = vec![query.o_cur; length];
+        ends_states[length - 1] = query.o_goal;
         let ends = to_chain(ends_states)?;
-        let previous = to_chain(previous.iter().map(Vec::as_slice).collect())?;
-        let local = self.local_conditioning(&previous, positions, length)?;
-        let global = self.global_conditioning(&ends)?;
+        let previous = to_chain(query.previous.iter().map(Vec::as_slice).collect())?;
+        let local = self.local_conditioning(&previous, query.positions, length)?;
+        let scene = query
+            .scene
+            .map(|f| Tensor::new(f, device)?.unsqueeze(0)?.repeat((samples, 1)))
+            .transpose()?;
+        let global = self.global_conditioning(&ends, scene.as_ref())?;
         let chains = sample(
             &self.denoiser(&global, &local),
             &self.schedule,
@@ -248,4 +279,22 @@ impl SubgoalDiffuser {
             .denormalize(&chains.transpose(1, 2)?.contiguous()?)?;
         Ok(metres.to_vec3::<f32>()?)
     }
+}
+
+/// What one level of the hierarchy is sampled from (states in metres, D values each).
+#[derive(Debug, Clone, Copy)]
+pub struct LevelQuery<'a> {
+    /// o_cur, the chain's first state.
+    pub o_cur: &'a [f32],
+    /// o_G, its last.
+    pub o_goal: &'a [f32],
+    /// The previous level's M_prev states.
+    pub previous: &'a [Vec<f32>],
+    /// Their positions in [0, 1] (evenly spaced in training; moved by reachability at
+    /// inference).
+    pub positions: &'a [f64],
+    /// M, the states of the chain sampled.
+    pub length: usize,
+    /// The scene feature, when the model takes one (`scene_dim` values).
+    pub scene: Option<&'a [f32]>,
 }

@@ -63,6 +63,7 @@ pub struct DiffusionTrainer<'a> {
     ema: BTreeMap<String, Tensor>,
     dataset: &'a Dataset,
     ids: Vec<usize>,
+    scene: Option<Tensor>,
 }
 
 impl<'a> DiffusionTrainer<'a> {
@@ -100,7 +101,24 @@ impl<'a> DiffusionTrainer<'a> {
             ema,
             dataset,
             ids,
+            scene: None,
         })
+    }
+
+    /// Gives each dataset trajectory its scene feature: `features` holds `scene_dim` values
+    /// per trajectory, in dataset order (they are the dataset's, not the run's: give them
+    /// again after [`Self::resume`]).
+    pub fn with_scene_features(mut self, features: Vec<f32>) -> Result<Self> {
+        let (n, s) = (self.dataset.len(), self.config.model.scene_dim);
+        if s == 0 || features.len() != n * s {
+            return Err(DiffusionError::Shape(format!(
+                "scene features: expected {n} trajectories × scene_dim {s} values, got {}",
+                features.len()
+            )));
+        }
+        let device = self.model.unet().params().device();
+        self.scene = Some(Tensor::from_vec(features, (n, s), device)?);
+        Ok(self)
     }
 
     /// One step; returns the batch's denoising loss.
@@ -120,7 +138,22 @@ impl<'a> DiffusionTrainer<'a> {
             &even_positions(m_prev),
             batch.target.dim(2)?,
         )?;
-        let global = self.model.global_conditioning(&batch.target)?;
+        let scene = match (&self.scene, self.config.model.scene_dim) {
+            (_, 0) => None,
+            (Some(features), _) => {
+                let rows: Vec<u32> = batch.trajectories.iter().map(|&i| i as u32).collect();
+                let rows = Tensor::new(rows.as_slice(), features.device())?;
+                Some(features.index_select(&rows, 0)?)
+            }
+            (None, s) => {
+                return Err(DiffusionError::Config(format!(
+                    "scene_dim is {s} but no scene features were given (with_scene_features)"
+                )));
+            }
+        };
+        let global = self
+            .model
+            .global_conditioning(&batch.target, scene.as_ref())?;
         let k_max = self.model.schedule().steps();
         let k: Vec<usize> = (0..self.config.batch_size)
             .map(|_| rng.random_range(1..=k_max))

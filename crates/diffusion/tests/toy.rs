@@ -7,46 +7,15 @@
 //! - with the coarse-to-fine conditioning off, the split follows the data's half and half.
 
 use candle_core::Device;
-use subdiff_dataset::{Dataset, DatasetMeta, Trajectory};
 use subdiff_diffusion::{
-    DiffuserConfig, DiffusionTrainer, Sampler, ScheduleConfig, SubgoalDiffuser, TrainConfig,
-    UnetConfig,
+    DiffuserConfig, DiffusionTrainer, LevelQuery, Sampler, ScheduleConfig, SubgoalDiffuser,
+    TrainConfig, UnetConfig,
 };
 use subdiff_nn::AdamWConfig;
 
-const T: usize = 16;
+mod common;
 
-/// y = side · h · (1 − x²) with h in [0.5, 1]: the arcs round the obstacle.
-fn toy_dataset() -> Dataset {
-    let meta = DatasetMeta {
-        task: "toy".into(),
-        timestep: 0.01,
-        substeps: 1,
-        seed: 0,
-        keypoint_names: vec!["k0".into()],
-    };
-    let mut dataset = Dataset::new(meta, T, 0).unwrap();
-    for id in 0..64u64 {
-        let side = if id % 2 == 0 { 1.0 } else { -1.0 };
-        let h = 0.5 + 0.5 * ((id / 2) as f64 / 31.0);
-        let keypoints = (0..=T)
-            .flat_map(|t| {
-                let x = -1.0 + 2.0 * t as f64 / T as f64;
-                [x, side * h * (1.0 - x * x), 0.0]
-            })
-            .collect();
-        dataset
-            .push(&Trajectory {
-                id,
-                keypoints,
-                gripper: vec![0.0; (T + 1) * 3],
-                actions: vec![0.0; T * 3],
-                obstacles: vec![],
-            })
-            .unwrap();
-    }
-    dataset
-}
+use common::toy_dataset;
 
 fn config(coarse_to_fine: bool) -> TrainConfig {
     TrainConfig {
@@ -61,6 +30,7 @@ fn config(coarse_to_fine: bool) -> TrainConfig {
                 groups: 8,
             },
             schedule: ScheduleConfig::default(),
+            scene_dim: 0,
             hierarchy: vec![2, 3, 5],
             encoder_hidden: 32,
             coarse_to_fine,
@@ -124,18 +94,15 @@ const NEAR: f32 = 0.1;
 fn refine(model: &SubgoalDiffuser, side: f32, sampler: Sampler) -> Vec<Vec<Vec<f32>>> {
     let (start, goal) = ([-1.0f32, 0.0, 0.0], [1.0f32, 0.0, 0.0]);
     let coarse = vec![start.to_vec(), vec![0.0, 0.8 * side, 0.0], goal.to_vec()];
-    let chains = model
-        .sample_level(
-            &start,
-            &goal,
-            &coarse,
-            &[0.0, 0.5, 1.0],
-            5,
-            SAMPLES,
-            sampler,
-            11,
-        )
-        .unwrap();
+    let query = LevelQuery {
+        o_cur: &start,
+        o_goal: &goal,
+        previous: &coarse,
+        positions: &[0.0, 0.5, 1.0],
+        length: 5,
+        scene: None,
+    };
+    let chains = model.sample_level(&query, SAMPLES, sampler, 11).unwrap();
     assert!(chains.iter().flatten().flatten().all(|v| v.is_finite()));
     chains
 }

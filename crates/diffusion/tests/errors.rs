@@ -1,0 +1,201 @@
+//! Bad configs, checkpoints and queries give one clear error naming the problem; the scene
+//! feature enters the global conditioning.
+
+mod common;
+
+use candle_core::{Device, Tensor};
+use common::toy_dataset;
+use subdiff_diffusion::{
+    DiffuserConfig, DiffusionError, DiffusionTrainer, LevelQuery, Sampler, ScheduleConfig,
+    TrainConfig, UnetConfig,
+};
+use subdiff_nn::checkpoint;
+
+/// A tiny diffuser for the toy dataset (3 coordinates a state).
+fn tiny(scene_dim: usize) -> TrainConfig {
+    TrainConfig {
+        model: DiffuserConfig {
+            unet: UnetConfig {
+                state_dim: 3,
+                local_dim: 4,
+                global_dim: 6 + scene_dim,
+                dim: 8,
+                dim_mults: vec![1, 2],
+                kernel: 3,
+                groups: 4,
+            },
+            scene_dim,
+            schedule: ScheduleConfig {
+                steps: 10,
+                ..Default::default()
+            },
+            hierarchy: vec![2, 3, 5],
+            encoder_hidden: 8,
+            ..Default::default()
+        },
+        batch_size: 4,
+        ..Default::default()
+    }
+}
+
+fn config_error(config: &DiffuserConfig) -> String {
+    match config.validate() {
+        Err(DiffusionError::Config(message)) => message,
+        other => panic!("expected a config error, got {other:?}"),
+    }
+}
+
+#[test]
+fn bad_configs_say_what_is_wrong() {
+    let good = tiny(0).model;
+    assert!(good.validate().is_ok());
+    let mut c = good.clone();
+    c.unet.global_dim = 7;
+    assert!(config_error(&c).contains("global_dim is 7"));
+    let mut c = good.clone();
+    c.hierarchy = vec![3, 5];
+    assert!(config_error(&c).contains("hierarchy"));
+    let mut c = good.clone();
+    c.hierarchy = vec![2, 5, 5];
+    assert!(config_error(&c).contains("hierarchy"));
+    let mut c = good.clone();
+    c.unet.kernel = 4;
+    assert!(config_error(&c).contains("kernel must be odd"));
+    let mut c = good.clone();
+    c.unet.groups = 3;
+    assert!(config_error(&c).contains("groups"));
+    // TOML: unknown keys are refused by name, not ignored.
+    let err = toml::from_str::<TrainConfig>("batch_size = 8\nbatchsize = 9\n").unwrap_err();
+    assert!(err.to_string().contains("batchsize"), "{err}");
+    let err = toml::from_str::<TrainConfig>("[model.unet]\ndim = \"wide\"\n").unwrap_err();
+    assert!(err.to_string().contains("dim"), "{err}");
+    // The trainer refuses a model whose state size is not the dataset's.
+    let dataset = toy_dataset();
+    let mut wrong = tiny(0);
+    wrong.model.unet.state_dim = 4;
+    wrong.model.unet.global_dim = 8;
+    let err = DiffusionTrainer::new(&wrong, &dataset, vec![0, 1], &Device::Cpu)
+        .err()
+        .expect("a state-size mismatch");
+    assert!(err.to_string().contains("state_dim 4"), "{err}");
+}
+
+#[test]
+fn bad_checkpoints_name_the_folder_and_the_problem() {
+    let dataset = toy_dataset();
+    let device = Device::Cpu;
+    let ids: Vec<usize> = (0..64).collect();
+    let dir = tempfile::tempdir().unwrap();
+    let mut trainer = DiffusionTrainer::new(&tiny(0), &dataset, ids.clone(), &device).unwrap();
+    trainer.step().unwrap();
+    trainer.save(dir.path()).unwrap();
+    assert!(DiffusionTrainer::resume(dir.path(), &dataset, ids.clone(), &device).is_ok());
+    let resume_error = |dir: &std::path::Path| -> String {
+        match DiffusionTrainer::resume(dir, &dataset, ids.clone(), &device) {
+            Ok(_) => panic!("{} resumed", dir.display()),
+            Err(err) => {
+                eprintln!("{err}");
+                err.to_string()
+            }
+        }
+    };
+
+    // No checkpoint at all.
+    let empty = tempfile::tempdir().unwrap();
+    let err = resume_error(empty.path());
+    assert!(err.contains(&empty.path().display().to_string()), "{err}");
+
+    // A checkpoint of another model kind.
+    let other = tempfile::tempdir().unwrap();
+    let w = Tensor::zeros(2, candle_core::DType::F32, &device).unwrap();
+    checkpoint::save(
+        other.path(),
+        "reachability",
+        1,
+        toml::Table::new(),
+        &[("w".into(), w)],
+    )
+    .unwrap();
+    let err = resume_error(other.path());
+    assert!(err.contains("reachability"), "{err}");
+
+    // A config that no longer matches the weights (another width).
+    let toml_path = dir.path().join("checkpoint.toml");
+    let text = std::fs::read_to_string(&toml_path).unwrap();
+    std::fs::write(&toml_path, text.replace("dim = 8", "dim = 16")).unwrap();
+    let err = resume_error(dir.path());
+    assert!(err.contains("shape"), "{err}");
+
+    // A config that does not parse as a training config.
+    std::fs::write(
+        &toml_path,
+        text.replace("batch_size = 4", "batch_size = \"four\""),
+    )
+    .unwrap();
+    let err = resume_error(dir.path());
+    assert!(err.contains("config"), "{err}");
+
+    // A truncated tensor file.
+    std::fs::write(&toml_path, &text).unwrap();
+    let tensors = dir.path().join("tensors.safetensors");
+    let bytes = std::fs::read(&tensors).unwrap();
+    std::fs::write(&tensors, &bytes[..bytes.len() / 2]).unwrap();
+    let err = resume_error(dir.path());
+    assert!(err.contains("tensors.safetensors"), "{err}");
+}
+
+#[test]
+fn the_scene_feature_enters_the_global_conditioning() {
+    let dataset = toy_dataset();
+    let device = Device::Cpu;
+    let ids: Vec<usize> = (0..64).collect();
+    let config = tiny(2);
+    let mut bare = DiffusionTrainer::new(&config, &dataset, ids.clone(), &device).unwrap();
+    assert!(
+        bare.step()
+            .unwrap_err()
+            .to_string()
+            .contains("no scene features")
+    );
+    let short = DiffusionTrainer::new(&config, &dataset, ids.clone(), &device).unwrap();
+    assert!(short.with_scene_features(vec![0.0; 5]).is_err());
+
+    // One feature per trajectory: its side, twice.
+    let features: Vec<f32> = (0..64)
+        .flat_map(|i| if i % 2 == 0 { [1.0, 1.0] } else { [-1.0, -1.0] })
+        .collect();
+    let mut trainer = DiffusionTrainer::new(&config, &dataset, ids, &device)
+        .unwrap()
+        .with_scene_features(features)
+        .unwrap();
+    for _ in 0..3 {
+        assert!(trainer.step().unwrap().is_finite());
+    }
+    let model = trainer.model();
+    let (start, goal) = ([-1.0f32, 0.0, 0.0], [1.0f32, 0.0, 0.0]);
+    let coarse = vec![start.to_vec(), vec![0.0, 0.5, 0.0], goal.to_vec()];
+    let query = |scene| LevelQuery {
+        o_cur: &start,
+        o_goal: &goal,
+        previous: &coarse,
+        positions: &[0.0, 0.5, 1.0],
+        length: 5,
+        scene,
+    };
+    let sample = |scene| model.sample_level(&query(scene), 2, Sampler::Ddim(5), 3);
+    assert!(sample(None).is_err());
+    assert!(sample(Some(&[1.0][..])).is_err());
+    let (up, down) = (
+        sample(Some(&[1.0, 1.0][..])).unwrap(),
+        sample(Some(&[-1.0, -1.0][..])).unwrap(),
+    );
+    assert_ne!(up, down);
+    // Malformed queries.
+    let mut bad = query(Some(&[1.0, 1.0][..]));
+    bad.length = 1;
+    assert!(model.sample_level(&bad, 2, Sampler::Ddpm, 3).is_err());
+    let wrong_state = [vec![0.0f32; 4], vec![0.0; 3]];
+    bad.length = 5;
+    bad.previous = &wrong_state;
+    assert!(model.sample_level(&bad, 2, Sampler::Ddpm, 3).is_err());
+}
