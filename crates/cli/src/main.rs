@@ -2,6 +2,7 @@
 //! algorithms live in the library crates.
 
 mod collect;
+mod curve;
 mod demo;
 mod eval;
 mod report;

@@ -1,5 +1,5 @@
 //! `subdiff train`: trains the reachability model, then the subgoal diffuser, from a dataset,
-//! each with a progress bar, a loss curve (`losses.csv`), checkpoints and resumption; prints
+//! each with a progress bar, a loss curve (`losses.csv`, `losses.png`), checkpoints and resumption; prints
 //! the reachability evaluation on held-out trajectories.
 
 use std::path::{Path, PathBuf};
@@ -12,6 +12,8 @@ use serde::Deserialize;
 use subdiff_dataset::Dataset;
 use subdiff_diffusion::{DiffusionTrainer, TrainConfig as DiffusionTrainConfig};
 use subdiff_reachability::{ReachabilityConfig, Trainer, evaluate, split};
+
+use crate::{curve, report};
 
 /// Options of `subdiff train`.
 #[derive(clap::Args)]
@@ -193,7 +195,8 @@ impl Stage for DiffusionTrainer<'_> {
 }
 
 /// Trains `stage` up to `total` steps with a progress bar, appending to `<dir>/losses.csv`
-/// and checkpointing (with the losses) every `checkpoint_every` steps and at the end.
+/// and checkpointing (with the losses and their plot, `losses.png`) every `checkpoint_every`
+/// steps and at the end.
 fn run_stage(
     name: &str,
     stage: &mut dyn Stage,
@@ -222,9 +225,12 @@ fn run_stage(
         bar.set_position(stage.steps());
         if stage.steps().is_multiple_of(checkpoint_every.max(1) as u64) || stage.steps() == total {
             stage.save(dir)?;
-            let partial = losses_path.with_extension("partial");
-            std::fs::write(&partial, &losses)?;
-            std::fs::rename(&partial, &losses_path)?;
+            report::atomic_write(&losses_path, losses.as_bytes())?;
+            curve::write_png(
+                &dir.join("losses.png"),
+                &format!("{name}: training loss"),
+                &curve::parse(&losses),
+            )?;
         }
     }
     bar.finish_and_clear();

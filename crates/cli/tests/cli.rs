@@ -78,6 +78,10 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
     assert!(dir.path().join("run/reachability/checkpoint.toml").exists());
     assert!(dir.path().join("run/reachability/losses.csv").exists());
     assert!(dir.path().join("run/diffuser/checkpoint.toml").exists());
+    for stage in ["reachability", "diffuser"] {
+        let png = std::fs::read(dir.path().join(format!("run/{stage}/losses.png"))).unwrap();
+        assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"), "{stage}: not a PNG");
+    }
     assert_eq!(
         std::fs::read_to_string(dir.path().join("run/diffuser/losses.csv"))
             .unwrap()

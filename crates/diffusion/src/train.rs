@@ -92,7 +92,7 @@ impl<'a> DiffusionTrainer<'a> {
             .unet()
             .params()
             .vars()
-            .map(|(n, v)| Ok((n.to_string(), v.as_tensor().copy()?)))
+            .map(|(n, v)| Ok((n.to_string(), v.as_tensor().copy()?.detach())))
             .collect::<Result<_>>()?;
         Ok(Self {
             config: config.clone(),
@@ -170,7 +170,10 @@ impl<'a> DiffusionTrainer<'a> {
         let decay = self.config.ema_decay;
         for (name, var) in self.model.unet().params().vars() {
             let average = self.ema.get_mut(name).expect("an average per parameter");
-            *average = ((&*average * decay)? + (var.as_tensor() * (1.0 - decay))?)?;
+            // Detached: an average computed from the variable would carry the op graph back
+            // through every earlier average, and the run's memory would grow by a copy of the
+            // weights each step.
+            *average = ((&*average * decay)? + (var.as_tensor().detach() * (1.0 - decay))?)?;
         }
         Ok(loss.to_scalar::<f32>()?)
     }

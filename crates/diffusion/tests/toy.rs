@@ -199,4 +199,8 @@ fn a_resumed_run_matches_an_uninterrupted_one() {
             .collect()
     };
     assert_eq!(ema(&resumed), ema(&whole));
+    // The averages are plain values, not nodes of a growing graph.
+    for trainer in [&whole, &resumed] {
+        assert!(trainer.ema().values().all(|t| !t.track_op()));
+    }
 }

@@ -1,0 +1,94 @@
+//! Loss curves as PNG: each step's loss (light) and, past 200 steps, its running mean over 1%
+//! of the run (dark), on a log scale. The text uses DejaVu Sans, embedded, so that a machine without
+//! fonts draws the same picture.
+
+use std::path::Path;
+use std::sync::Once;
+
+use anyhow::{Context, Result, anyhow};
+use plotters::prelude::*;
+use plotters::style::{FontStyle, register_font};
+
+const SIZE: (u32, u32) = (900, 520);
+
+/// Reads `step,loss` rows (after a header) from `csv`.
+pub fn parse(csv: &str) -> Vec<(u64, f32)> {
+    csv.lines()
+        .skip(1)
+        .filter_map(|line| {
+            let (step, loss) = line.split_once(',')?;
+            Some((step.parse().ok()?, loss.parse().ok()?))
+        })
+        .collect()
+}
+
+/// Draws `losses` to `path` (written whole, then renamed into place).
+pub fn write_png(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<()> {
+    static FONT: Once = Once::new();
+    FONT.call_once(|| {
+        register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
+            .unwrap_or_else(|_| unreachable!("DejaVu Sans is a valid font"));
+    });
+    // The encoder takes the format from the extension: keep `.png` last.
+    let partial = path.with_extension("partial.png");
+    draw(&partial, title, losses)
+        .map_err(|e| anyhow!("{}: cannot draw the loss curve: {e}", path.display()))?;
+    std::fs::rename(&partial, path).with_context(|| format!("writing {}", path.display()))
+}
+
+fn draw(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<(), Box<dyn std::error::Error>> {
+    let finite: Vec<(u64, f32)> = losses
+        .iter()
+        .copied()
+        .filter(|&(_, l)| l.is_finite() && l > 0.0)
+        .collect();
+    let last = finite.last().map_or(1, |&(s, _)| s.max(1));
+    let (low, high) = finite
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(lo, hi), &(_, l)| {
+            (lo.min(l), hi.max(l))
+        });
+    let (low, high) = if finite.is_empty() {
+        (0.1, 1.0)
+    } else {
+        (low * 0.9, high * 1.1)
+    };
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0..last, (low..high).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("step")
+        .y_desc("loss")
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    chart.draw_series(LineSeries::new(
+        finite.iter().copied(),
+        RGBColor(160, 190, 230),
+    ))?;
+    let window = finite.len() / 100;
+    if window > 1 {
+        let dark = RGBColor(20, 60, 140);
+        let mean = finite.windows(window).map(|w| {
+            let sum: f32 = w.iter().map(|&(_, l)| l).sum();
+            (w[w.len() - 1].0, sum / w.len() as f32)
+        });
+        chart
+            .draw_series(LineSeries::new(mean, dark.stroke_width(2)))?
+            .label(format!("running mean over {window} steps"))
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], dark));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
