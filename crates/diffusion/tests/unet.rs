@@ -4,6 +4,7 @@
 use candle_core::{DType, Device, Tensor};
 use subdiff_diffusion::{
     NoiseSchedule, ScheduleConfig, TemporalUnet, UnetConfig, even_positions, interpolation_matrix,
+    resample,
 };
 use subdiff_nn::Params;
 
@@ -128,6 +129,53 @@ fn every_length_of_the_hierarchy_keeps_its_shape_and_conditioning_matters() {
 }
 
 #[test]
+fn resampling_gradients_accumulate_across_branches_for_any_factor() {
+    // candle's upsample_nearest1d overwrites the gradient of an input feeding two branches,
+    // and interpolate1d has no backward for 5 → 7: the matrix resampling must do both right.
+    let device = Device::Cpu;
+    let x = candle_core::Var::from_tensor(
+        &Params::new(1, &device)
+            .uniform("x", &[1, 2, 5], 1.0)
+            .unwrap(),
+    )
+    .unwrap();
+    let w_up = Params::new(2, &device)
+        .uniform("u", &[1, 2, 7], 1.0)
+        .unwrap();
+    let w_direct = Params::new(3, &device)
+        .uniform("d", &[1, 2, 5], 1.0)
+        .unwrap();
+    let loss = ((resample(&x, 7).unwrap() * &w_up)
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        + (x.as_tensor() * &w_direct).unwrap().sum_all().unwrap())
+    .unwrap();
+    let grad = loss.backward().unwrap();
+    let got = grad
+        .get(&x)
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1::<f32>()
+        .unwrap();
+    // d/dx of Σ w_up · (R x) + Σ w_direct · x = Rᵀ w_up + w_direct, channel by channel.
+    let r = interpolation_matrix(&even_positions(5), &even_positions(7));
+    let up = w_up.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    let direct = w_direct.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    for c in 0..2 {
+        for i in 0..5 {
+            let expected: f32 =
+                (0..7).map(|j| r[j * 5 + i] * up[c * 7 + j]).sum::<f32>() + direct[c * 5 + i];
+            assert!(
+                (got[c * 5 + i] - expected).abs() < 1e-5,
+                "channel {c}, position {i}"
+            );
+        }
+    }
+}
+
+#[test]
 fn gradients_match_finite_differences_on_a_tiny_net() {
     let config = UnetConfig {
         state_dim: 3,
@@ -174,10 +222,7 @@ fn gradients_match_finite_differences_on_a_tiny_net() {
             .unwrap();
         let shape = var.as_tensor().dims().to_vec();
         for index in [0, original.len() / 2] {
-            let h: f32 = std::env::var("H")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(1e-2);
+            let h = 1e-2f32;
             let at = |delta: f32| {
                 let mut values = original.clone();
                 values[index] += delta;
