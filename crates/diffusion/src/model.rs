@@ -9,14 +9,17 @@
 //! SDF scene encoder's output, supplied by the caller). With `coarse_to_fine` off, the
 //! per-position conditioning is zero: the paper's "w/o coarse-to-fine" ablation.
 
-use candle_core::{DType, Tensor};
+use std::path::Path;
+
+use candle_core::{DType, Device, Tensor};
 use serde::{Deserialize, Serialize};
-use subdiff_nn::{Normalizer, Params, mish};
+use subdiff_nn::{Normalizer, Params, checkpoint, mish};
 
 use crate::error::{DiffusionError, Result};
 use crate::interpolation::{even_positions, interpolation_matrix};
 use crate::process::{Conditioned, Denoiser, Sampler, sample};
 use crate::schedule::{NoiseSchedule, ScheduleConfig};
+use crate::train::{KIND, TrainConfig};
 use crate::unet::{TemporalUnet, UnetConfig};
 
 /// The diffuser's configuration; the paper's hierarchy by default.
@@ -139,6 +142,25 @@ impl SubgoalDiffuser {
     /// The state normaliser.
     pub fn normalizer(&self) -> &Normalizer {
         &self.normalizer
+    }
+
+    /// The model saved in the training checkpoint folder `dir` (by `DiffusionTrainer::save`),
+    /// with its EMA weights: the ones to sample from.
+    pub fn load(dir: &Path, device: &Device) -> Result<Self> {
+        let saved = checkpoint::load(dir, KIND, device)?;
+        let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
+        let config: TrainConfig = saved
+            .config
+            .try_into()
+            .map_err(|e| mismatch(format!("config: {e}")))?;
+        let normalizer = Normalizer::from_named(&saved.tensors).map_err(mismatch)?;
+        let model = Self::new(&config.model, normalizer, Params::new(config.seed, device))?;
+        model
+            .unet
+            .params()
+            .load(&saved.tensors, "ema.")
+            .map_err(mismatch)?;
+        Ok(model)
     }
 
     pub(crate) fn set_normalizer(&mut self, normalizer: Normalizer) {

@@ -221,9 +221,7 @@ impl<'a> DiffusionTrainer<'a> {
                 .map(|(n, t)| (format!("ema.{n}"), t.clone())),
         );
         tensors.extend(self.optimizer.state());
-        let (mean, std) = self.model.normalizer().tensors(params.device())?;
-        tensors.push(("normalizer.mean".into(), mean));
-        tensors.push(("normalizer.std".into(), std));
+        tensors.extend(self.model.normalizer().named_tensors(params.device())?);
         let config = toml::Table::try_from(&self.config).expect("configs serialise");
         Ok(checkpoint::save(dir, KIND, self.steps(), config, &tensors)?)
     }
@@ -243,38 +241,24 @@ impl<'a> DiffusionTrainer<'a> {
             .try_into()
             .map_err(|e| mismatch(format!("config: {e}")))?;
         let mut trainer = Self::new(&config, dataset, ids, device)?;
-        for (name, var) in trainer.model.unet().params().vars() {
-            let weight = saved
+        let params = trainer.model.unet().params();
+        params.load(&saved.tensors, "").map_err(mismatch)?;
+        for (name, average) in trainer.ema.iter_mut() {
+            let key = format!("ema.{name}");
+            let saved = saved
                 .tensors
-                .get(name)
-                .ok_or_else(|| mismatch(format!("missing weight `{name}`")))?;
-            let average = saved
-                .tensors
-                .get(&format!("ema.{name}"))
-                .ok_or_else(|| mismatch(format!("missing EMA of `{name}`")))?;
-            if weight.dims() != var.as_tensor().dims() || average.dims() != weight.dims() {
-                return Err(mismatch(format!(
-                    "`{name}` has shape {:?}, expected {:?}",
-                    weight.dims(),
-                    var.as_tensor().dims()
-                )));
-            }
-            var.set(weight)?;
-            trainer.ema.insert(name.to_string(), average.clone());
+                .get(&key)
+                .filter(|t| t.dims() == average.dims())
+                .ok_or_else(|| mismatch(format!("missing `{key}`, or of another shape")))?;
+            *average = saved.clone();
         }
         trainer
             .optimizer
             .restore(saved.step, &saved.tensors)
             .map_err(mismatch)?;
-        let (Some(mean), Some(std)) = (
-            saved.tensors.get("normalizer.mean"),
-            saved.tensors.get("normalizer.std"),
-        ) else {
-            return Err(mismatch("missing the normaliser".into()));
-        };
         trainer
             .model
-            .set_normalizer(Normalizer::from_parts(mean.to_vec1()?, std.to_vec1()?));
+            .set_normalizer(Normalizer::from_named(&saved.tensors).map_err(mismatch)?);
         Ok(trainer)
     }
 }

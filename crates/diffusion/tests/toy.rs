@@ -186,6 +186,23 @@ fn a_resumed_run_matches_an_uninterrupted_one() {
         first.step().unwrap();
     }
     first.save(dir.path()).unwrap();
+    // Loaded for inference, the checkpoint gives the EMA weights.
+    let loaded = SubgoalDiffuser::load(dir.path(), &device).unwrap();
+    assert_eq!(
+        loaded.unet().params().flat_values().unwrap(),
+        first
+            .ema_model()
+            .unwrap()
+            .unet()
+            .params()
+            .flat_values()
+            .unwrap()
+    );
+    assert_ne!(
+        loaded.unet().params().flat_values().unwrap(),
+        weights(&first)
+    );
+    assert_eq!(loaded.normalizer(), first.model().normalizer());
     let mut resumed =
         DiffusionTrainer::resume(dir.path(), &dataset, (0..64).collect(), &device).unwrap();
     for _ in 4..10 {

@@ -62,4 +62,35 @@ impl Normalizer {
             Tensor::new(self.std.as_slice(), device)?,
         ))
     }
+
+    /// The statistics as checkpoint tensors, `normalizer.mean` and `normalizer.std`.
+    pub fn named_tensors(&self, device: &Device) -> Result<Vec<(String, Tensor)>> {
+        let (mean, std) = self.tensors(device)?;
+        Ok(vec![
+            ("normalizer.mean".into(), mean),
+            ("normalizer.std".into(), std),
+        ])
+    }
+
+    /// Reads the statistics saved by [`Self::named_tensors`]; the problem, if they are missing
+    /// or malformed.
+    pub fn from_named(
+        tensors: &std::collections::BTreeMap<String, Tensor>,
+    ) -> Result<Self, String> {
+        let read = |name: &str| -> Result<Vec<f32>, String> {
+            tensors
+                .get(name)
+                .ok_or_else(|| format!("missing the normaliser (`{name}`)"))?
+                .to_vec1::<f32>()
+                .map_err(|e| format!("`{name}`: {e}"))
+        };
+        let (mean, std) = (read("normalizer.mean")?, read("normalizer.std")?);
+        if mean.len() != std.len()
+            || !mean.iter().all(|m| m.is_finite())
+            || !std.iter().all(|s| s.is_finite() && *s > 0.0)
+        {
+            return Err("the normaliser's statistics are malformed".into());
+        }
+        Ok(Self { mean, std })
+    }
 }

@@ -91,6 +91,30 @@ impl Params {
         self.vars.values().map(|v| v.as_tensor().elem_count()).sum()
     }
 
+    /// Sets every parameter `name` from `tensors["{prefix}{name}"]`; the problem, if one is
+    /// missing or of another shape.
+    pub fn load(
+        &self,
+        tensors: &std::collections::BTreeMap<String, Tensor>,
+        prefix: &str,
+    ) -> Result<(), String> {
+        for (name, var) in &self.vars {
+            let key = format!("{prefix}{name}");
+            let saved = tensors
+                .get(&key)
+                .ok_or_else(|| format!("missing tensor `{key}`"))?;
+            if saved.dims() != var.as_tensor().dims() {
+                return Err(format!(
+                    "`{key}` has shape {:?}, expected {:?}",
+                    saved.dims(),
+                    var.as_tensor().dims()
+                ));
+            }
+            var.set(saved).map_err(|e| format!("`{key}`: {e}"))?;
+        }
+        Ok(())
+    }
+
     /// The device the parameters live on.
     pub fn device(&self) -> &Device {
         &self.device

@@ -6,11 +6,15 @@
 //! for states of D = K × 3 coordinates); hidden layers are Linear + Mish; the output is one
 //! logit per bin.
 
+use std::path::Path;
+
 use candle_core::{D, Device, Tensor};
+use subdiff_nn::checkpoint::{self, Checkpoint};
 use subdiff_nn::{Normalizer, Params, mish};
 
 use crate::config::ReachabilityConfig;
 use crate::error::{ReachabilityError, Result};
+use crate::train::KIND;
 
 /// The travel-time classifier.
 pub struct ReachabilityModel {
@@ -72,8 +76,23 @@ impl ReachabilityModel {
         }
     }
 
-    pub(crate) fn set_normalizer(&mut self, normalizer: Normalizer) {
-        self.normalizer = normalizer;
+    /// The model saved in the checkpoint folder `dir` (by `Trainer::save`), for inference.
+    pub fn load(dir: &Path, device: &Device) -> Result<Self> {
+        Self::from_checkpoint(&checkpoint::load(dir, KIND, device)?, dir, device)
+    }
+
+    /// The model of a loaded checkpoint; `dir` names it in errors.
+    pub(crate) fn from_checkpoint(saved: &Checkpoint, dir: &Path, device: &Device) -> Result<Self> {
+        let mismatch = |p: String| ReachabilityError::Mismatch(format!("{}: {p}", dir.display()));
+        let config: ReachabilityConfig = saved
+            .config
+            .clone()
+            .try_into()
+            .map_err(|e| mismatch(format!("config: {e}")))?;
+        let normalizer = Normalizer::from_named(&saved.tensors).map_err(mismatch)?;
+        let model = Self::new(&config, normalizer, device)?;
+        model.params.load(&saved.tensors, "").map_err(mismatch)?;
+        Ok(model)
     }
 
     /// D, the state size.

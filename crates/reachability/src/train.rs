@@ -59,43 +59,12 @@ impl<'a> Trainer<'a> {
             ReachabilityError::Mismatch(format!("{}: config: {err}", dir.display()))
         })?;
         let mut trainer = Self::new(&config, dataset, device)?;
-        trainer.load_weights(&saved.tensors, dir)?;
+        trainer.model = ReachabilityModel::from_checkpoint(&saved, dir, device)?;
         trainer
             .optimizer
             .restore(saved.step, &saved.tensors)
             .map_err(|p| ReachabilityError::Mismatch(format!("{}: {p}", dir.display())))?;
         Ok(trainer)
-    }
-
-    fn load_weights(
-        &mut self,
-        tensors: &std::collections::BTreeMap<String, Tensor>,
-        dir: &Path,
-    ) -> Result<()> {
-        let mismatch = |p: String| ReachabilityError::Mismatch(format!("{}: {p}", dir.display()));
-        for (name, var) in self.model.params().vars() {
-            let saved = tensors
-                .get(name)
-                .ok_or_else(|| mismatch(format!("missing weight `{name}`")))?;
-            if saved.dims() != var.as_tensor().dims() {
-                return Err(mismatch(format!(
-                    "weight `{name}` has shape {:?}, expected {:?}",
-                    saved.dims(),
-                    var.as_tensor().dims()
-                )));
-            }
-            var.set(saved)?;
-        }
-        let (mean, std) = (
-            &tensors.get("normalizer.mean"),
-            &tensors.get("normalizer.std"),
-        );
-        let (Some(mean), Some(std)) = (mean, std) else {
-            return Err(mismatch("missing the normaliser".into()));
-        };
-        self.model
-            .set_normalizer(Normalizer::from_parts(mean.to_vec1()?, std.to_vec1()?));
-        Ok(())
     }
 
     /// One optimisation step; returns the batch's cross-entropy.
@@ -143,12 +112,11 @@ impl<'a> Trainer<'a> {
             .map(|(n, v)| (n.to_string(), v.as_tensor().clone()))
             .collect();
         tensors.extend(self.optimizer.state());
-        let (mean, std) = self
-            .model
-            .normalizer()
-            .tensors(self.model.params().device())?;
-        tensors.push(("normalizer.mean".into(), mean));
-        tensors.push(("normalizer.std".into(), std));
+        tensors.extend(
+            self.model
+                .normalizer()
+                .named_tensors(self.model.params().device())?,
+        );
         let config = toml::Table::try_from(self.model.config()).expect("configs serialise");
         Ok(checkpoint::save(dir, KIND, self.steps(), config, &tensors)?)
     }

@@ -4,7 +4,7 @@
 
 use candle_core::{D, Device, Tensor};
 use subdiff_dataset::{Dataset, DatasetMeta, Trajectory};
-use subdiff_reachability::{ReachabilityConfig, Trainer, evaluate, soft_min};
+use subdiff_reachability::{ReachabilityConfig, ReachabilityModel, Trainer, evaluate, soft_min};
 
 fn line_dataset() -> Dataset {
     let meta = DatasetMeta {
@@ -136,6 +136,14 @@ fn a_resumed_run_ends_with_the_same_weights_as_an_uninterrupted_one() {
         first.step().unwrap();
     }
     first.save(dir.path()).unwrap();
+    // The saved model, loaded for inference, is the trained one.
+    let loaded = ReachabilityModel::load(dir.path(), &device).unwrap();
+    let (a, b) = (dataset.state(0, 0), dataset.state(0, 5));
+    assert_eq!(
+        loaded.distance(a, b).unwrap(),
+        first.model().distance(a, b).unwrap()
+    );
+    assert_eq!(loaded.params().flat_values().unwrap(), weights(&first));
     drop(first);
     let mut resumed = Trainer::resume(dir.path(), &dataset, &device).unwrap();
     assert_eq!(resumed.steps(), 12);
