@@ -1,6 +1,6 @@
 //! Sampling latency of the default diffuser (untrained weights: the cost does not depend on
-//! them): one 17-subgoal chain with DDIM-10, and the whole hierarchy 2 → 17 (levels 3, 5, 7,
-//! 9, 17, each DDIM-10, each conditioned on the previous), for one chain and for a batch of 8.
+//! them): one 17-subgoal chain with DDIM-10, and one chain down the whole hierarchy 2 → 17
+//! (levels 3, 5, 7, 9, 17, each DDIM-10, each conditioned on the previous).
 
 use candle_core::Device;
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -13,25 +13,6 @@ fn sampling(c: &mut Criterion) {
     let normalizer = Normalizer::from_parts(vec![0.0; d], vec![1.0; d]);
     let model = SubgoalDiffuser::new(&config, normalizer, Params::new(0, &Device::Cpu)).unwrap();
     let (start, goal) = (vec![0.0f32; d], vec![0.1f32; d]);
-    let hierarchy = config.hierarchy.clone();
-    let run_hierarchy = |samples: usize| {
-        let mut previous = vec![start.clone(), goal.clone()];
-        for &m in &hierarchy[1..] {
-            let query = LevelQuery {
-                o_cur: &start,
-                o_goal: &goal,
-                previous: &previous,
-                positions: &even_positions(previous.len()),
-                length: m,
-                scene: None,
-            };
-            let chains = model
-                .sample_level(&query, samples, Sampler::Ddim(10), 1)
-                .unwrap();
-            previous = chains[0].clone();
-        }
-        previous
-    };
     let mut group = c.benchmark_group("diffuser_sampling");
     group.sample_size(10);
     let coarse: Vec<Vec<f32>> = (0..9).map(|i| vec![0.01 * i as f32; d]).collect();
@@ -48,9 +29,12 @@ fn sampling(c: &mut Criterion) {
             model.sample_level(&query, 1, Sampler::Ddim(10), 1).unwrap()
         })
     });
-    group.bench_function("hierarchy_2_to_17_ddim10", |b| b.iter(|| run_hierarchy(1)));
-    group.bench_function("hierarchy_2_to_17_ddim10_batch8", |b| {
-        b.iter(|| run_hierarchy(8))
+    group.bench_function("hierarchy_2_to_17_ddim10", |b| {
+        b.iter(|| {
+            model
+                .sample_hierarchy(&start, &goal, None, Sampler::Ddim(10), 1)
+                .unwrap()
+        })
     });
     group.finish();
 }

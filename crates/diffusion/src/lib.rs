@@ -53,8 +53,7 @@
 //! };
 //! let chains = model.sample_level(&query, 2, Sampler::Ddim(10), 7)?;
 //! assert_eq!((chains.len(), chains[0].len(), chains[0][0].len()), (2, 5, 3));
-//! // The ends are held (up to the normaliser's round trip).
-//! assert!(chains[0][0].iter().zip(start).all(|(a, b)| (a - b).abs() < 1e-5));
+//! assert_eq!((&chains[0][0], &chains[0][4]), (&start.to_vec(), &goal.to_vec()));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![warn(missing_docs)]

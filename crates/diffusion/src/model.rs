@@ -239,7 +239,8 @@ impl SubgoalDiffuser {
         }
     }
 
-    /// Samples chains of one level for `query`: `samples` chains, `[samples, M, D]` in metres.
+    /// Samples chains of one level for `query`: `samples` chains, `[samples, M, D]` in metres,
+    /// each from `query.o_cur` to `query.o_goal` exactly.
     pub fn sample_level(
         &self,
         query: &LevelQuery,
@@ -299,7 +300,46 @@ impl SubgoalDiffuser {
         let metres = self
             .normalizer
             .denormalize(&chains.transpose(1, 2)?.contiguous()?)?;
-        Ok(metres.to_vec3::<f32>()?)
+        let mut chains = metres.to_vec3::<f32>()?;
+        // The ends are the given states exactly, not their round trip through the normaliser.
+        for chain in &mut chains {
+            chain[0] = query.o_cur.to_vec();
+            chain[length - 1] = query.o_goal.to_vec();
+        }
+        Ok(chains)
+    }
+}
+
+impl SubgoalDiffuser {
+    /// One chain down the whole hierarchy, coarse to fine: level 0 is (o_cur, o_G), each
+    /// later level of the config's hierarchy refines the one before from evenly spaced
+    /// positions. Returns every level's chain, `[levels][M_l][D]` in metres. (Inference-time
+    /// redistribution moves the positions: call [`Self::sample_level`] level by level.)
+    pub fn sample_hierarchy(
+        &self,
+        o_cur: &[f32],
+        o_goal: &[f32],
+        scene: Option<&[f32]>,
+        sampler: Sampler,
+        seed: u64,
+    ) -> Result<Vec<Vec<Vec<f32>>>> {
+        let mut levels = vec![vec![o_cur.to_vec(), o_goal.to_vec()]];
+        for (l, &length) in self.config.hierarchy.iter().enumerate().skip(1) {
+            let previous = &levels[l - 1];
+            let query = LevelQuery {
+                o_cur,
+                o_goal,
+                previous,
+                positions: &even_positions(previous.len()),
+                length,
+                scene,
+            };
+            // A stream of its own per level (a golden-ratio stride keeps them apart).
+            let level_seed = seed ^ (l as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            let mut chain = self.sample_level(&query, 1, sampler, level_seed)?;
+            levels.push(chain.remove(0));
+        }
+        Ok(levels)
     }
 }
 

@@ -147,6 +147,26 @@ fn the_previous_level_decides_the_way_round_and_samples_stay_on_the_data() {
             );
         }
     }
+    // Down the whole hierarchy (2 → 3 → 5), the finer level keeps the coarse level's side.
+    let (start, goal) = ([-1.0f32, 0.0, 0.0], [1.0f32, 0.0, 0.0]);
+    let mut consistent = 0;
+    for seed in 0..20 {
+        let levels = model
+            .sample_hierarchy(&start, &goal, None, Sampler::Ddim(10), seed)
+            .unwrap();
+        let lengths: Vec<usize> = levels.iter().map(Vec::len).collect();
+        assert_eq!(lengths, [2, 3, 5]);
+        for level in &levels {
+            assert_eq!(level[0], start.to_vec());
+            assert_eq!(level[level.len() - 1], goal.to_vec());
+        }
+        let fine: f32 = levels[2][1..4].iter().map(|s| s[1]).sum();
+        consistent += usize::from(levels[1][1][1].signum() == fine.signum());
+    }
+    assert!(
+        consistent >= 18,
+        "{consistent} of 20 hierarchies keep their side"
+    );
 }
 
 #[test]
