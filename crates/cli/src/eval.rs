@@ -7,7 +7,9 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use subdiff_mppi::{GoalSetConfig, MppiConfig};
 use subdiff_planner::MppiPlanner;
-use subdiff_tasks::{EpisodeRecord, Planner, TestSet, metric::mean_std, run_episode, task_by_name};
+use subdiff_tasks::{
+    EpisodeRecord, Planner, Task, TestSet, metric::mean_std, run_episode, task_by_name,
+};
 
 use crate::report;
 
@@ -40,19 +42,26 @@ pub struct EvalArgs {
     out: Option<PathBuf>,
 }
 
+/// A task's test set (from `pairs`, or the task's own), kept to the pairs named in `only`
+/// when it names any.
+pub fn read_pairs(task: &dyn Task, pairs: Option<&Path>, only: &[String]) -> Result<TestSet> {
+    let path = pairs.map_or_else(|| task.test_set_path(), Path::to_path_buf);
+    let state_len = task.model().num_keypoints() * 3;
+    let mut set = TestSet::read(&path, task.name(), state_len)?;
+    if !only.is_empty() {
+        set.pairs.retain(|p| only.contains(&p.name));
+        if set.pairs.is_empty() {
+            bail!("no pair of {} is named {only:?}", path.display());
+        }
+    }
+    Ok(set)
+}
+
 /// Runs the evaluation and writes `results.json`, `distances.csv` and `plot.svg` (plus each
 /// episode in `episodes/`, from which an interrupted run resumes).
 pub fn run(args: &EvalArgs) -> Result<()> {
     let task = task_by_name(&args.task)?;
-    let path = args.pairs.clone().unwrap_or_else(|| task.test_set_path());
-    let state_len = task.model().num_keypoints() * 3;
-    let mut set = TestSet::read(&path, task.name(), state_len)?;
-    if !args.only.is_empty() {
-        set.pairs.retain(|p| args.only.contains(&p.name));
-        if set.pairs.is_empty() {
-            bail!("no pair of {} is named {:?}", path.display(), args.only);
-        }
-    }
+    let set = read_pairs(task.as_ref(), args.pairs.as_deref(), &args.only)?;
     let mut planner: Box<dyn Planner> = match args.method.as_str() {
         "mppi" => Box::new(
             MppiPlanner::new(

@@ -6,6 +6,7 @@ mod curve;
 mod demo;
 mod eval;
 mod report;
+mod sample;
 mod testset;
 mod train;
 
@@ -31,6 +32,8 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Run a method on a task's test pairs and report the paper's metric.
     Eval(eval::EvalArgs),
+    /// Sample subgoal chains for a task's test pairs from a trained diffuser.
+    Sample(sample::SampleArgs),
     /// Train the reachability model and the subgoal diffuser on a dataset (resumes a run).
     Train(train::TrainArgs),
     /// Regenerate a task's test pairs by simulation.
@@ -46,6 +49,7 @@ fn main() {
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Testset(args) => testset::run(&args),
+        Command::Sample(args) => sample::run(&args),
         Command::Train(args) => train::run(&args),
     };
     if let Err(err) = result {

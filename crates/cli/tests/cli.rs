@@ -1,5 +1,5 @@
-//! The `subdiff` binary end to end, at toy sizes: collect, merge, train (and resume), eval,
-//! and one clear error for bad input.
+//! The `subdiff` binary end to end, at toy sizes: collect, merge, train (and resume), sample,
+//! eval, and one clear error for bad input.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -94,6 +94,48 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
         text(&again).contains("resuming") && text(&again).contains("at step 300"),
         "{}",
         text(&again)
+    );
+
+    // Chains from the trained diffuser, and one clear error for a run that is not there.
+    let samples = path("samples.json");
+    let sample = |run: &str| {
+        let args = [
+            "sample",
+            "--task",
+            "rope",
+            "--run",
+            run,
+            "--dataset",
+            &merged,
+            "--only",
+            "hairpin",
+            "--chains",
+            "2",
+            "--out",
+            &samples,
+        ];
+        subdiff(&args, dir.path())
+    };
+    let run = sample(&run_dir);
+    assert!(run.status.success(), "{}", text(&run));
+    assert!(text(&run).contains("straight"), "{}", text(&run));
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&samples).unwrap()).unwrap();
+    let chains = &json["pairs"][0]["chains"];
+    assert_eq!(chains.as_array().unwrap().len(), 2);
+    let lengths: Vec<usize> = chains[0]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|level| level.as_array().unwrap().len())
+        .collect();
+    assert_eq!(lengths, [2, 3, 5]);
+    let run = sample(&path("no-such-run"));
+    assert!(!run.status.success());
+    let message = text(&run);
+    assert!(
+        message.contains("no-such-run") && message.lines().count() <= 2,
+        "{message}"
     );
 }
 
