@@ -74,11 +74,11 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let device = Device::Cpu;
     let mut trainer = if dir.join("checkpoint.toml").exists() {
         let trainer = Trainer::resume(&dir, &dataset, &device)?;
-        anyhow::ensure!(
-            trainer.model().config() == &config.reachability,
-            "{} holds a run with another config; remove it or pick another --out",
-            dir.display()
-        );
+        let saved = ReachabilityConfig {
+            steps: config.reachability.steps,
+            ..trainer.model().config().clone()
+        };
+        ensure_same_run(&dir, saved == config.reachability, &config_path)?;
         println!("resuming {} at step {}", dir.display(), trainer.steps());
         trainer
     } else {
@@ -141,6 +141,11 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let dir = out.join("diffuser");
     let mut diffuser = if dir.join("checkpoint.toml").exists() {
         let trainer = DiffusionTrainer::resume(&dir, &dataset, ids, &device)?;
+        let saved = DiffusionTrainConfig {
+            steps: diffusion.steps,
+            ..trainer.config().clone()
+        };
+        ensure_same_run(&dir, saved == diffusion, &config_path)?;
         println!("resuming {} at step {}", dir.display(), trainer.steps());
         trainer
     } else {
@@ -164,6 +169,17 @@ pub fn run(args: &TrainArgs) -> Result<()> {
 }
 
 /// A model being trained step by step.
+/// A run resumes only with the config it started with; its steps may grow.
+fn ensure_same_run(dir: &Path, same: bool, config_path: &Path) -> Result<()> {
+    anyhow::ensure!(
+        same,
+        "{} holds a run with another config than {} (only `steps` may change); remove it or pick another --out",
+        dir.display(),
+        config_path.display()
+    );
+    Ok(())
+}
+
 trait Stage {
     fn steps(&self) -> u64;
     fn step(&mut self) -> Result<f32>;

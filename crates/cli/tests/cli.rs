@@ -95,6 +95,27 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
         "{}",
         text(&again)
     );
+    // More steps continue the run; another config is refused.
+    let quick = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/configs/quick.toml"),
+    )
+    .unwrap();
+    let longer = path("longer.toml");
+    std::fs::write(&longer, quick.replace("steps = 30\n", "steps = 35\n")).unwrap();
+    let other = path("other.toml");
+    std::fs::write(&other, quick.replace("batch_size = 8", "batch_size = 9")).unwrap();
+    let with_config = |config: &str| {
+        let mut args = train.to_vec();
+        args[4] = config;
+        subdiff(&args, dir.path())
+    };
+    let run = with_config(&longer);
+    assert!(run.status.success(), "{}", text(&run));
+    let csv = std::fs::read_to_string(dir.path().join("run/diffuser/losses.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 35);
+    let run = with_config(&other);
+    assert!(!run.status.success());
+    assert!(text(&run).contains("another config"), "{}", text(&run));
 
     // Chains from the trained diffuser, and one clear error for a run that is not there.
     let samples = path("samples.json");

@@ -178,6 +178,11 @@ impl<'a> DiffusionTrainer<'a> {
         Ok(loss.to_scalar::<f32>()?)
     }
 
+    /// The training config.
+    pub fn config(&self) -> &TrainConfig {
+        &self.config
+    }
+
     /// Steps taken.
     pub fn steps(&self) -> u64 {
         self.optimizer.steps()
