@@ -3,11 +3,11 @@
 //! fonts draws the same picture.
 
 use std::path::Path;
-use std::sync::Once;
 
 use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
-use plotters::style::{FontStyle, register_font};
+
+use crate::fonts::{self, SANS};
 
 const SIZE: (u32, u32) = (900, 520);
 
@@ -24,11 +24,7 @@ pub fn parse(csv: &str) -> Vec<(u64, f32)> {
 
 /// Draws `losses` to `path` (written whole, then renamed into place).
 pub fn write_png(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<()> {
-    static FONT: Once = Once::new();
-    FONT.call_once(|| {
-        register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
-            .unwrap_or_else(|_| unreachable!("DejaVu Sans is a valid font"));
-    });
+    fonts::register();
     // The encoder takes the format from the extension: keep `.png` last.
     let partial = path.with_extension("partial.png");
     draw(&partial, title, losses)
@@ -56,7 +52,7 @@ fn draw(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<(), Box<dyn s
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
+        .caption(title, (SANS, 22))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(70)
@@ -65,7 +61,7 @@ fn draw(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<(), Box<dyn s
         .configure_mesh()
         .x_desc("step")
         .y_desc("loss")
-        .label_style(("sans-serif", 14))
+        .label_style((SANS, 14))
         .draw()?;
     chart.draw_series(LineSeries::new(
         finite.iter().copied(),
@@ -86,7 +82,7 @@ fn draw(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<(), Box<dyn s
             .configure_series_labels()
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
-            .label_font(("sans-serif", 14))
+            .label_font((SANS, 14))
             .draw()?;
     }
     root.present()?;

@@ -5,6 +5,7 @@ mod collect;
 mod curve;
 mod demo;
 mod eval;
+mod fonts;
 mod report;
 mod sample;
 mod testset;

@@ -10,6 +10,8 @@ use serde::Serialize;
 use subdiff_tasks::EpisodeRecord;
 use subdiff_tasks::metric::mean_std;
 
+use crate::fonts::{self, SANS};
+
 #[derive(Serialize)]
 struct CheckResult<'a> {
     name: &'a str,
@@ -116,6 +118,7 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
 /// Distance against step for every pair (left), and for each pair its final keypoints
 /// (solid) against its goal (dashed) seen from above (right, one panel per pair).
 fn plot(svg: &mut String, task: &str, method: &str, records: &[EpisodeRecord]) -> Result<()> {
+    fonts::register();
     let columns = records.len().div_ceil(2).max(1);
     let root = SVGBackend::with_string(svg, (400 + 220 * columns as u32, 440)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -130,10 +133,7 @@ fn plot(svg: &mut String, task: &str, method: &str, records: &[EpisodeRecord]) -
         .flat_map(|r| r.distances_cm.iter().copied())
         .fold(1.0, f64::max);
     let mut chart = ChartBuilder::on(&left)
-        .caption(
-            format!("{method} on {task}: distance to goal"),
-            ("sans-serif", 16),
-        )
+        .caption(format!("{method} on {task}: distance to goal"), (SANS, 16))
         .margin(10)
         .x_label_area_size(30)
         .y_label_area_size(40)
@@ -177,7 +177,7 @@ fn plot(svg: &mut String, task: &str, method: &str, records: &[EpisodeRecord]) -
         let mut top = ChartBuilder::on(panel)
             .caption(
                 format!("{} ({:.1} cm)", r.name, r.min_distance_cm()),
-                ("sans-serif", 13),
+                (SANS, 13),
             )
             .margin(6)
             .build_cartesian_2d(
