@@ -41,6 +41,10 @@ pub struct SampleArgs {
     /// DDIM steps per level; 0 for ancestral DDPM over all the schedule's steps.
     #[arg(long, default_value_t = 10)]
     ddim: usize,
+    /// Clamp each step's estimate of the clean chain to ±this (normalised units; default: the
+    /// model's `clip_denoised`).
+    #[arg(long)]
+    clip: Option<f64>,
     /// Seed of the first chain.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -79,7 +83,10 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| Path::new("runs/train").join(task.name()));
     let checkpoint = run.join("diffuser");
-    let model = SubgoalDiffuser::load(&checkpoint, &Device::Cpu)?;
+    let mut model = SubgoalDiffuser::load(&checkpoint, &Device::Cpu)?;
+    if let Some(clip) = args.clip {
+        model = model.with_clip_denoised(clip);
+    }
     let d = task.model().num_keypoints() * 3;
     if model.config().unet.state_dim != d {
         bail!(

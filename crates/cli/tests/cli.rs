@@ -132,6 +132,8 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
             "hairpin",
             "--chains",
             "2",
+            "--clip",
+            "2",
             "--out",
             &samples,
         ];

@@ -163,6 +163,13 @@ impl SubgoalDiffuser {
         Ok(model)
     }
 
+    /// The same model sampling with x̂₀ clamped to ±`clip` (normalised units) instead of the
+    /// config's `clip_denoised`.
+    pub fn with_clip_denoised(mut self, clip: f64) -> Self {
+        self.config.clip_denoised = clip;
+        self
+    }
+
     pub(crate) fn set_normalizer(&mut self, normalizer: Normalizer) {
         self.normalizer = normalizer;
     }
