@@ -9,14 +9,13 @@ against the criterion estimates of the same run.
 import argparse
 import os
 import platform
-import statistics
 import time
 
 import mujoco
 import numpy as np
 from mujoco import rollout
 
-from criterion import criterion_seconds
+from timing import criterion_seconds, median_seconds
 
 SAMPLES, HORIZON, SUBSTEPS = 80, 10, 10
 
@@ -44,15 +43,9 @@ def time_rollout(model, threads, repeats):
     kwargs = dict(control_spec=mujoco.mjtState.mjSTATE_MOCAP_POS, state=state, sensordata=sensordata,
                   persistent_pool=threads > 1)
     run = lambda: rollout.rollout(model, datas if threads > 1 else data, initial, control, **kwargs)
-    for _ in range(3):
-        run()
-    seconds = []
-    for _ in range(repeats):
-        began = time.perf_counter()
-        run()
-        seconds.append(time.perf_counter() - began)
+    seconds = median_seconds(run, repeats, warmup=3)
     rollout.shutdown_persistent_pool()
-    return SAMPLES * nstep / statistics.median(seconds)
+    return SAMPLES * nstep / seconds
 
 
 def criterion_rate(directory, bench):

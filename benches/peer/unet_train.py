@@ -16,14 +16,13 @@ import argparse
 import math
 import os
 import platform
-import statistics
 import time
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-from criterion import criterion_seconds
+from timing import criterion_seconds, median_seconds
 
 BATCH, CHANNELS, LENGTH = 32, 30, 16
 DIM, DIM_MULTS, KERNEL, GROUPS = 32, (1, 2, 4), 5, 8
@@ -95,17 +94,6 @@ class TemporalUnet(nn.Module):
         return self.head(h)
 
 
-def median_seconds(run, repeats):
-    for _ in range(5):
-        run()
-    seconds = []
-    for _ in range(repeats):
-        began = time.perf_counter()
-        run()
-        seconds.append(time.perf_counter() - began)
-    return statistics.median(seconds)
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--criterion", required=True, help="criterion's output folder")
@@ -130,9 +118,9 @@ def main():
         loss().backward()
 
     peer = {
-        "forward": median_seconds(loss, args.repeats),
-        "forward_backward": median_seconds(forward_backward, args.repeats),
-        "step": median_seconds(step, args.repeats),
+        "forward": median_seconds(loss, args.repeats, warmup=5),
+        "forward_backward": median_seconds(forward_backward, args.repeats, warmup=5),
+        "step": median_seconds(step, args.repeats, warmup=5),
     }
     ours = {name: criterion_seconds(args.criterion, f"unet_train/{name}") for name in peer}
 
