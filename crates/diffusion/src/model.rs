@@ -202,12 +202,16 @@ impl SubgoalDiffuser {
                 positions.len()
             )));
         }
-        let states = previous.transpose(1, 2)?; // [B, M_prev, D]
+        // Every state of the batch as one row of a [B·M_prev, D] matrix: two plain GEMMs (a
+        // batched product would broadcast the weights, and their gradients, over the batch).
+        let d = self.config.unet.state_dim;
+        let states = previous.transpose(1, 2)?.reshape((batch * m_prev, d))?;
         let [(w0, b0), (w1, b1)] = &self.encoder;
-        let hidden = mish(&states.broadcast_matmul(&w0.t()?)?.broadcast_add(b0)?)?;
+        let hidden = mish(&states.matmul(&w0.t()?)?.broadcast_add(b0)?)?;
         let latents = hidden
-            .broadcast_matmul(&w1.t()?)?
+            .matmul(&w1.t()?)?
             .broadcast_add(b1)?
+            .reshape((batch, m_prev, self.config.unet.local_dim))?
             .transpose(1, 2)?; // [B, C_l, M_prev]
         let r = interpolation_matrix(positions, &even_positions(length));
         let r = Tensor::from_vec(r, (length, m_prev), previous.device())?;
