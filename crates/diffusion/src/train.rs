@@ -196,15 +196,16 @@ impl<'a> DiffusionTrainer<'a> {
     /// A copy of the model with the EMA weights (the one to sample from).
     pub fn ema_model(&self) -> Result<SubgoalDiffuser> {
         let device = self.model.unet().params().device().clone();
-        let mut model = SubgoalDiffuser::new(
+        let model = SubgoalDiffuser::new(
             &self.config.model,
             self.model.normalizer().clone(),
             Params::new(self.config.seed, &device),
         )?;
-        for (name, var) in model.unet().params().vars() {
-            var.set(&self.ema[name])?;
-        }
-        model.set_normalizer(self.model.normalizer().clone());
+        model
+            .unet()
+            .params()
+            .load(&self.ema, "")
+            .map_err(DiffusionError::Config)?;
         Ok(model)
     }
 

@@ -126,7 +126,7 @@ impl CustomOp3 for GroupNormGrad {
         let w = contiguous_f32(ws, wl, "group norm weight")?;
         let dy = contiguous_f32(gs, gl, "group norm gradient")?;
         let per_group = channels / groups;
-        let n = (per_group * length) as f32;
+        let n = (per_group * length) as f64;
         let mut out = vec![0f32; x.len() + 2 * channels];
         let (dx, dwb) = out.split_at_mut(x.len());
         let (dw, db) = dwb.split_at_mut(channels);
@@ -153,7 +153,7 @@ impl CustomOp3 for GroupNormGrad {
                 sum_g += sum_dy * w[first + c] as f64;
                 sum_gx += sum_dyx * w[first + c] as f64;
             }
-            let (mean_g, mean_gx) = ((sum_g / n as f64) as f32, (sum_gx / n as f64) as f32);
+            let (mean_g, mean_gx) = ((sum_g / n) as f32, (sum_gx / n) as f32);
             for (c, ((x, dy), dx)) in x
                 .chunks(length)
                 .zip(dy.chunks(length))
