@@ -149,10 +149,7 @@ impl SubgoalDiffuser {
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
         let saved = checkpoint::load(dir, KIND, device)?;
         let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
-        let config: TrainConfig = saved
-            .config
-            .try_into()
-            .map_err(|e| mismatch(format!("config: {e}")))?;
+        let config: TrainConfig = saved.config_as().map_err(mismatch)?;
         let normalizer = Normalizer::from_named(&saved.tensors).map_err(mismatch)?;
         let model = Self::new(&config.model, normalizer, Params::new(config.seed, device))?;
         model

@@ -241,11 +241,7 @@ impl<'a> DiffusionTrainer<'a> {
     ) -> Result<Self> {
         let saved = checkpoint::load(dir, KIND, device)?;
         let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
-        let config: TrainConfig = saved
-            .config
-            .clone()
-            .try_into()
-            .map_err(|e| mismatch(format!("config: {e}")))?;
+        let config: TrainConfig = saved.config_as().map_err(mismatch)?;
         let mut trainer = Self::new(&config, dataset, ids, device)?;
         let params = trainer.model.unet().params();
         params.load(&saved.tensors, "").map_err(mismatch)?;

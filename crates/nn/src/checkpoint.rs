@@ -25,6 +25,16 @@ pub struct Checkpoint {
     pub tensors: BTreeMap<String, Tensor>,
 }
 
+impl Checkpoint {
+    /// The config parsed as the model's config type; the problem, if it does not parse.
+    pub fn config_as<T: serde::de::DeserializeOwned>(&self) -> Result<T, String> {
+        self.config
+            .clone()
+            .try_into()
+            .map_err(|e| format!("config: {e}"))
+    }
+}
+
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> NnError + '_ {
     move |source| NnError::Io {
         path: path.to_path_buf(),

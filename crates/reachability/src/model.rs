@@ -84,11 +84,7 @@ impl ReachabilityModel {
     /// The model of a loaded checkpoint; `dir` names it in errors.
     pub(crate) fn from_checkpoint(saved: &Checkpoint, dir: &Path, device: &Device) -> Result<Self> {
         let mismatch = |p: String| ReachabilityError::Mismatch(format!("{}: {p}", dir.display()));
-        let config: ReachabilityConfig = saved
-            .config
-            .clone()
-            .try_into()
-            .map_err(|e| mismatch(format!("config: {e}")))?;
+        let config: ReachabilityConfig = saved.config_as().map_err(mismatch)?;
         let normalizer = Normalizer::from_named(&saved.tensors).map_err(mismatch)?;
         let model = Self::new(&config, normalizer, device)?;
         model.params.load(&saved.tensors, "").map_err(mismatch)?;

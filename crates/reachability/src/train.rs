@@ -55,11 +55,9 @@ impl<'a> Trainer<'a> {
     /// Resumes the run saved in `dir` (see [`Trainer::save`]) on `dataset`.
     pub fn resume(dir: &Path, dataset: &'a Dataset, device: &Device) -> Result<Self> {
         let saved = checkpoint::load(dir, KIND, device)?;
-        let config: ReachabilityConfig = saved.config.clone().try_into().map_err(|err| {
-            ReachabilityError::Mismatch(format!("{}: config: {err}", dir.display()))
-        })?;
-        let mut trainer = Self::new(&config, dataset, device)?;
-        trainer.model = ReachabilityModel::from_checkpoint(&saved, dir, device)?;
+        let model = ReachabilityModel::from_checkpoint(&saved, dir, device)?;
+        let mut trainer = Self::new(model.config(), dataset, device)?;
+        trainer.model = model;
         trainer
             .optimizer
             .restore(saved.step, &saved.tensors)
