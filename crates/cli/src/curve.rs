@@ -22,6 +22,15 @@ pub fn parse(csv: &str) -> Vec<(u64, f32)> {
         .collect()
 }
 
+/// `step,loss` rows under a header: what [`parse`] reads.
+pub fn to_csv(losses: &[(u64, f32)]) -> String {
+    let mut csv = String::from("step,loss\n");
+    for (step, loss) in losses {
+        csv += &format!("{step},{loss}\n");
+    }
+    csv
+}
+
 /// Draws `losses` to `path` (written whole, then renamed into place).
 pub fn write_png(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<()> {
     fonts::register();

@@ -227,7 +227,9 @@ fn run_stage(
     );
     bar.set_position(stage.steps());
     let losses_path = dir.join("losses.csv");
-    let mut losses = std::fs::read_to_string(&losses_path).unwrap_or_else(|_| "step,loss\n".into());
+    let mut losses = std::fs::read_to_string(&losses_path)
+        .map(|csv| curve::parse(&csv))
+        .unwrap_or_default();
     let (began, start) = (Instant::now(), stage.steps());
     while stage.steps() < total {
         let loss = stage.step()?;
@@ -236,16 +238,16 @@ fn run_stage(
             "{name}: the loss became {loss} at step {}",
             stage.steps()
         );
-        losses += &format!("{},{loss}\n", stage.steps());
+        losses.push((stage.steps(), loss));
         bar.set_message(format!("{loss:.4}"));
         bar.set_position(stage.steps());
         if stage.steps().is_multiple_of(checkpoint_every.max(1) as u64) || stage.steps() == total {
             stage.save(dir)?;
-            report::atomic_write(&losses_path, losses.as_bytes())?;
+            report::atomic_write(&losses_path, curve::to_csv(&losses).as_bytes())?;
             curve::write_png(
                 &dir.join("losses.png"),
                 &format!("{name}: training loss"),
-                &curve::parse(&losses),
+                &losses,
             )?;
         }
     }
