@@ -52,6 +52,14 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
+/// Where collected datasets go.
+const DATA_DIR: &str = "runs/data";
+
+/// A task's dataset when no file is named: `runs/data/<task>.safetensors`.
+pub fn default_dataset(task: &str) -> PathBuf {
+    Path::new(DATA_DIR).join(format!("{task}.safetensors"))
+}
+
 /// Collects, then reports throughput and the coverage of the test goals.
 pub fn run(args: &CollectArgs) -> Result<()> {
     rayon::ThreadPoolBuilder::new()
@@ -59,12 +67,9 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         .build_global()
         .context("starting the worker threads")?;
     let task = task_by_name(&args.task)?;
-    let out = args.out.clone().unwrap_or_else(|| {
-        let name = match args.shard {
-            (0, 1) => format!("{}.safetensors", task.name()),
-            (i, n) => format!("{}.shard-{i}-of-{n}.safetensors", task.name()),
-        };
-        Path::new("runs/data").join(name)
+    let out = args.out.clone().unwrap_or_else(|| match args.shard {
+        (0, 1) => default_dataset(task.name()),
+        (i, n) => Path::new(DATA_DIR).join(format!("{}.shard-{i}-of-{n}.safetensors", task.name())),
     });
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

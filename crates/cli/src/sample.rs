@@ -3,7 +3,7 @@
 //! against the straight line from start to goal at the same positions (what a planner
 //! without the diffuser would interpolate).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use candle_core::Device;
@@ -14,8 +14,10 @@ use subdiff_diffusion::{Sampler, SubgoalDiffuser};
 use subdiff_tasks::metric::mean_std;
 use subdiff_tasks::{coverage, task_by_name};
 
+use crate::collect::default_dataset;
 use crate::eval::read_pairs;
 use crate::report;
+use crate::train::default_run;
 
 /// Options of `subdiff sample`.
 #[derive(clap::Args)]
@@ -78,10 +80,7 @@ struct Samples<'a> {
 pub fn run(args: &SampleArgs) -> Result<()> {
     let task = task_by_name(&args.task)?;
     let set = read_pairs(task.as_ref(), args.pairs.as_deref(), &args.only)?;
-    let run = args
-        .run
-        .clone()
-        .unwrap_or_else(|| Path::new("runs/train").join(task.name()));
+    let run = args.run.clone().unwrap_or_else(|| default_run(task.name()));
     let checkpoint = run.join("diffuser");
     let mut model = SubgoalDiffuser::load(&checkpoint, &Device::Cpu)?;
     if let Some(clip) = args.clip {
@@ -99,7 +98,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
     let dataset_path = args
         .dataset
         .clone()
-        .unwrap_or_else(|| Path::new("runs/data").join(format!("{}.safetensors", task.name())));
+        .unwrap_or_else(|| default_dataset(task.name()));
     let dataset = Dataset::read(&dataset_path)?;
     let sampler = match args.ddim {
         0 => Sampler::Ddpm,

@@ -13,6 +13,7 @@ use subdiff_dataset::Dataset;
 use subdiff_diffusion::{DiffusionTrainer, TrainConfig as DiffusionTrainConfig};
 use subdiff_reachability::{ReachabilityConfig, Trainer, evaluate, split};
 
+use crate::collect::default_dataset;
 use crate::{curve, report};
 
 /// Options of `subdiff train`.
@@ -47,6 +48,11 @@ struct TrainConfig {
     diffusion: DiffusionTrainConfig,
 }
 
+/// A task's training run when no folder is named: `runs/train/<task>`.
+pub fn default_run(task: &str) -> PathBuf {
+    Path::new("runs/train").join(task)
+}
+
 fn default_checkpoint_every() -> usize {
     500
 }
@@ -64,12 +70,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let dataset_path = args
         .dataset
         .clone()
-        .unwrap_or_else(|| Path::new("runs/data").join(format!("{}.safetensors", args.task)));
+        .unwrap_or_else(|| default_dataset(&args.task));
     let dataset = Dataset::read(&dataset_path)?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| Path::new("runs/train").join(&args.task));
+    let out = args.out.clone().unwrap_or_else(|| default_run(&args.task));
     let dir = out.join("reachability");
     let device = Device::Cpu;
     let mut trainer = if dir.join("checkpoint.toml").exists() {
