@@ -1,14 +1,14 @@
-//! `subdiff demo`: the main job of `cargo xtask demo`. MPPI alone (the paper's parameters) on
-//! one rope test pair, with the plot of what happened.
+//! `subdiff demo`: the main job of `cargo xtask demo`. A method (by default MPPI alone) on one
+//! rope test pair, with the plots of what happened.
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use subdiff_mppi::{GoalSetConfig, MppiConfig};
-use subdiff_planner::MppiPlanner;
+use subdiff_planner::{Method, Models, PlannerConfig};
 use subdiff_tasks::{RopeTask, Task, TestSet, run_episode};
 
-use crate::report;
+use crate::eval::shipped_models;
+use crate::{episode_plot, report};
 
 /// Options of `subdiff demo`.
 #[derive(clap::Args)]
@@ -16,6 +16,12 @@ pub struct DemoArgs {
     /// The rope test pair to run.
     #[arg(long, default_value = "s-shape")]
     pair: String,
+    /// The method (as in `eval`).
+    #[arg(long, default_value = "mppi")]
+    method: Method,
+    /// The trained models (default: assets/checkpoints/rope).
+    #[arg(long)]
+    models: Option<PathBuf>,
     /// Control steps (default: the task's limit, 200).
     #[arg(long)]
     steps: Option<usize>,
@@ -42,37 +48,44 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         .with_context(|| format!("no rope pair named `{}`", args.pair))?;
     let model = task.model();
     println!(
-        "rope pair `{}`: {} keypoints, {} ms control steps, MPPI alone with K = 80, H = 10",
+        "rope pair `{}`: {} keypoints, {} ms control steps, {} with MPPI's K = 80, H = 10",
         pair.name,
         model.num_keypoints(),
-        model.control_period() * 1e3
+        model.control_period() * 1e3,
+        args.method
     );
-    let mut planner = MppiPlanner::new(
-        model,
-        MppiConfig::default(),
-        GoalSetConfig::default(),
-        args.threads,
-    )
-    .map_err(anyhow::Error::msg)?;
-    let record = run_episode(&task, &mut planner, &task.episode(pair)?, args.steps)?;
+    let dir = args
+        .models
+        .clone()
+        .unwrap_or_else(|| shipped_models("rope"));
+    let models = Models::load(&dir, args.method)
+        .with_context(|| format!("loading the models of {}", args.method))?;
+    let mut planner =
+        args.method
+            .planner(model, &PlannerConfig::default(), &models, args.threads)?;
+    let record = run_episode(&task, planner.as_mut(), &task.episode(pair)?, args.steps)?;
     for (t, d) in record.distances_cm.iter().enumerate().step_by(25) {
-        println!("  step {t:>3}: {d:6.2} cm from the goal");
+        let subgoals = record.steps.get(t).map_or(0, |s| s.subgoals);
+        println!("  step {t:>3}: {d:6.2} cm from the goal, {subgoals} subgoals followed");
     }
     let steps = record.distances_cm.len() - 1;
     println!(
-        "after {steps} steps ({:.1} s planning, {:.0} ms a step): minimum distance {:.2} cm",
+        "after {steps} steps ({:.1} s planning, of which {:.1} s generating subgoals; {:.0} ms a step): minimum distance {:.2} cm",
         record.planning_time.as_secs_f64(),
+        record.generation_seconds(),
         record.planning_time.as_secs_f64() * 1e3 / steps.max(1) as f64,
         record.min_distance_cm()
     );
     report::write(
         &args.out,
         task.name(),
-        "mppi",
+        args.method.name(),
+        &[0],
         std::slice::from_ref(&record),
     )?;
+    episode_plot::write(&args.out.join("episode.svg"), &record)?;
     println!(
-        "wrote {}/{{results.json,distances.csv,plot.svg}}",
+        "wrote {}/{{results.json,distances.csv,plot.svg,episode.svg}}",
         args.out.display()
     );
     Ok(())

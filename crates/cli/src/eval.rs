@@ -5,13 +5,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use subdiff_mppi::{GoalSetConfig, MppiConfig};
-use subdiff_planner::MppiPlanner;
-use subdiff_tasks::{
-    EpisodeRecord, Planner, Task, TestSet, metric::mean_std, run_episode, task_by_name,
-};
+use subdiff_planner::{Method, Models, PlannerConfig};
+use subdiff_tasks::{EpisodeRecord, Task, TestSet, metric::mean_std, run_episode, task_by_name};
 
-use crate::report;
+use crate::{episode_plot, report};
 
 /// Options of `subdiff eval`.
 #[derive(clap::Args)]
@@ -19,18 +16,27 @@ pub struct EvalArgs {
     /// The task.
     #[arg(long)]
     task: String,
-    /// The method: `mppi` (MPPI alone, the paper's parameters).
+    /// The method: mppi (MPPI alone), subgoal-diffuser (the paper's method), straight-line or
+    /// oracle (the same tracker with straight-line or goal-script subgoals).
     #[arg(long, default_value = "mppi")]
-    method: String,
+    method: Method,
+    /// The planner config (TOML; default: the library's defaults, the paper's values).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// The trained models, a folder holding `diffuser/` and `reachability/` (default:
+    /// assets/checkpoints/<task>, the shipped export).
+    #[arg(long)]
+    models: Option<PathBuf>,
     /// The test set (default: assets/testsets/<task>.toml).
     #[arg(long)]
     pairs: Option<PathBuf>,
     /// Only the pairs with these names (comma-separated).
     #[arg(long, value_delimiter = ',')]
     only: Vec<String>,
-    /// Added to each pair's seed for the planner's noise.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    /// Seeds, each added to every pair's own seed for the planner's streams: one episode per
+    /// pair and seed (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    seeds: Vec<u64>,
     /// Control steps per episode (default: the task's limit).
     #[arg(long)]
     steps: Option<usize>,
@@ -57,27 +63,35 @@ pub fn read_pairs(task: &dyn Task, pairs: Option<&Path>, only: &[String]) -> Res
     Ok(set)
 }
 
+/// The shipped models of a task: `assets/checkpoints/<task>`.
+pub fn shipped_models(task: &str) -> PathBuf {
+    subdiff_tasks::assets_dir().join("checkpoints").join(task)
+}
+
 /// Runs the evaluation and writes `results.json`, `distances.csv` and `plot.svg` (plus each
-/// episode in `episodes/`, from which an interrupted run resumes).
+/// episode and its plot in `episodes/`, from which an interrupted run resumes).
 pub fn run(args: &EvalArgs) -> Result<()> {
+    anyhow::ensure!(!args.seeds.is_empty(), "--seeds needs at least one seed");
     let task = task_by_name(&args.task)?;
     let set = read_pairs(task.as_ref(), args.pairs.as_deref(), &args.only)?;
-    let mut planner: Box<dyn Planner> = match args.method.as_str() {
-        "mppi" => Box::new(
-            MppiPlanner::new(
-                task.model(),
-                MppiConfig::default(),
-                GoalSetConfig::default(),
-                args.threads,
-            )
-            .map_err(anyhow::Error::msg)?,
-        ),
-        other => bail!("unknown method `{other}` (known: mppi)"),
+    let config = match &args.config {
+        Some(path) => PlannerConfig::read(path)?,
+        None => PlannerConfig::default(),
     };
+    let models_dir = args
+        .models
+        .clone()
+        .unwrap_or_else(|| shipped_models(task.name()));
+    let models = Models::load(&models_dir, args.method)
+        .with_context(|| format!("loading the models of {}", args.method))?;
+    let mut planner = args
+        .method
+        .planner(task.model(), &config, &models, args.threads)?;
     let steps = args.steps.unwrap_or(task.episode_limit());
-    let bar = ProgressBar::new((set.pairs.len() * steps) as u64).with_style(
+    let episodes_total = set.pairs.len() * args.seeds.len();
+    let bar = ProgressBar::new((episodes_total * steps) as u64).with_style(
         ProgressStyle::with_template(
-            "{msg:>16} [{bar:30}] {pos}/{len} steps, {elapsed} elapsed, ETA {eta}",
+            "{msg:>24} [{bar:30}] {pos}/{len} steps, {elapsed} elapsed, ETA {eta}",
         )
         .expect("a valid template")
         .progress_chars("=> "),
@@ -91,61 +105,76 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     std::fs::create_dir_all(&episodes)
         .with_context(|| format!("creating {}", episodes.display()))?;
     let mut records = Vec::new();
-    for pair in &set.pairs {
-        bar.set_message(pair.name.clone());
-        let mut episode = task.episode(pair)?;
-        episode.seed = episode.seed.wrapping_add(args.seed);
-        let kept = episodes.join(format!(
-            "{}-seed{}-steps{steps}.json",
-            pair.name, episode.seed
-        ));
-        let record = match std::fs::read(&kept)
-            .ok()
-            .and_then(|b| serde_json::from_slice::<EpisodeRecord>(&b).ok())
-        {
-            Some(record) if record.goal == episode.goal => record,
-            _ => {
-                let record = run_episode(task.as_ref(), planner.as_mut(), &episode, Some(steps))
-                    .with_context(|| format!("pair `{}`", pair.name))?;
-                report::atomic_write(&kept, &serde_json::to_vec(&record)?)?;
-                record
-            }
-        };
-        bar.inc(steps as u64);
-        // `println` through the bar, so that lines show without a terminal too.
-        let checks = record.outcome.as_ref().map_or(String::new(), |outcome| {
-            let failed: Vec<String> = outcome
-                .checks
-                .iter()
-                .filter(|c| !c.passed)
-                .map(|c| format!("{} = {:.3}", c.name, c.value))
-                .collect();
-            if failed.is_empty() {
-                "; success".into()
-            } else {
-                format!("; failed: {}", failed.join(", "))
-            }
-        });
-        bar.suspend(|| {
-            println!(
-                "{:>16}: min distance {:5.2} cm (final {:5.2} cm){checks}",
-                record.name,
-                record.min_distance_cm(),
-                record.distances_cm.last().unwrap_or(&f64::NAN)
-            )
-        });
-        records.push(record);
+    for &seed in &args.seeds {
+        for pair in &set.pairs {
+            bar.set_message(format!("{} seed {seed}", pair.name));
+            let mut episode = task.episode(pair)?;
+            episode.seed = episode.seed.wrapping_add(seed);
+            let stem = format!("{}-seed{}-steps{steps}", pair.name, episode.seed);
+            let kept = episodes.join(format!("{stem}.json"));
+            let record = match std::fs::read(&kept)
+                .ok()
+                .and_then(|b| serde_json::from_slice::<EpisodeRecord>(&b).ok())
+            {
+                Some(record) if record.goal == episode.goal => record,
+                _ => {
+                    let record =
+                        run_episode(task.as_ref(), planner.as_mut(), &episode, Some(steps))
+                            .with_context(|| format!("pair `{}`", pair.name))?;
+                    report::atomic_write(&kept, &serde_json::to_vec(&record)?)?;
+                    episode_plot::write(&episodes.join(format!("{stem}.svg")), &record)?;
+                    record
+                }
+            };
+            bar.inc(steps as u64);
+            // `println` through the bar, so that lines show without a terminal too.
+            let checks = record.outcome.as_ref().map_or(String::new(), |outcome| {
+                let failed: Vec<String> = outcome
+                    .checks
+                    .iter()
+                    .filter(|c| !c.passed)
+                    .map(|c| format!("{} = {:.3}", c.name, c.value))
+                    .collect();
+                if failed.is_empty() {
+                    "; success".into()
+                } else {
+                    format!("; failed: {}", failed.join(", "))
+                }
+            });
+            bar.suspend(|| {
+                println!(
+                    "{:>16} seed {seed}: min distance {:5.2} cm (final {:5.2} cm; {:.1} s generating, {:.1} s planning){checks}",
+                    record.name,
+                    record.min_distance_cm(),
+                    record.distances_cm.last().unwrap_or(&f64::NAN),
+                    record.generation_seconds(),
+                    record.planning_time.as_secs_f64(),
+                )
+            });
+            records.push(record);
+        }
     }
     bar.finish_and_clear();
-    let scores: Vec<f64> = records.iter().map(EpisodeRecord::min_distance_cm).collect();
-    let (mean, std) = mean_std(&scores);
-    report::write(&out, task.name(), planner.name(), &records)
+    report::write(&out, task.name(), planner.name(), &args.seeds, &records)
         .with_context(|| format!("writing {}", out.display()))?;
+    let per_pair: Vec<f64> = (0..set.pairs.len())
+        .map(|p| {
+            let seeds: Vec<f64> = records
+                .iter()
+                .skip(p)
+                .step_by(set.pairs.len())
+                .map(EpisodeRecord::min_distance_cm)
+                .collect();
+            mean_std(&seeds).0
+        })
+        .collect();
+    let (mean, std) = mean_std(&per_pair);
     println!(
-        "{} on {}: {mean:.1} ± {std:.1} cm over {} pairs (minimum distance to the goal, as in Table 1)",
+        "{} on {}: {mean:.2} ± {std:.2} cm over {} pairs × {} seeds (minimum distance to the goal, as in Table 1)",
         planner.name(),
         task.name(),
-        records.len()
+        set.pairs.len(),
+        args.seeds.len()
     );
     let outcomes: Vec<bool> = records
         .iter()
@@ -153,7 +182,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         .collect();
     if !outcomes.is_empty() {
         let successes = outcomes.iter().filter(|&&s| s).count();
-        println!("task success: {successes} of {} pairs", outcomes.len());
+        println!("task success: {successes} of {} episodes", outcomes.len());
     }
     println!(
         "wrote {}/{{results.json,distances.csv,plot.svg}}",

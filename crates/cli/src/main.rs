@@ -4,6 +4,7 @@
 mod collect;
 mod curve;
 mod demo;
+mod episode_plot;
 mod eval;
 mod fonts;
 mod report;

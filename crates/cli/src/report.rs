@@ -25,7 +25,10 @@ struct PairResult<'a> {
     /// The task's success checks (the notebook's), if it has any.
     success: Option<bool>,
     checks: Vec<CheckResult<'a>>,
+    /// The mean over seeds of the episode's minimum distance to the goal.
     min_distance_cm: f64,
+    /// The minimum distance of each seed's episode, in the order of `seeds`.
+    per_seed_cm: Vec<f64>,
     final_distance_cm: f64,
     planning_seconds: f64,
     final_keypoints: &'a [f64],
@@ -36,19 +39,48 @@ struct PairResult<'a> {
 struct Results<'a> {
     task: &'a str,
     method: &'a str,
+    /// Mean and std over the pairs of their per-pair mean over seeds (Table 1's numbers).
     mean_cm: f64,
     std_cm: f64,
+    /// The seeds (added to each pair's own seed).
+    seeds: &'a [u64],
+    /// For each seed, the mean over pairs.
+    per_seed_mean_cm: Vec<f64>,
     pairs: Vec<PairResult<'a>>,
 }
 
-/// Writes the three files into `out` (created if needed), each atomically.
-pub fn write(out: &Path, task: &str, method: &str, records: &[EpisodeRecord]) -> Result<()> {
+/// Writes the three files into `out` (created if needed), each atomically. `records` holds,
+/// for each seed of `seeds` in turn, one episode per pair (in the same pair order); the CSV
+/// and the plot show the first seed's.
+pub fn write(
+    out: &Path,
+    task: &str,
+    method: &str,
+    seeds: &[u64],
+    all: &[EpisodeRecord],
+) -> Result<()> {
     std::fs::create_dir_all(out)?;
-    let scores: Vec<f64> = records.iter().map(EpisodeRecord::min_distance_cm).collect();
+    let per_seed: Vec<&[EpisodeRecord]> = all.chunks(all.len() / seeds.len().max(1)).collect();
+    let records = per_seed[0];
+    let score =
+        |pair: usize| -> Vec<f64> { per_seed.iter().map(|r| r[pair].min_distance_cm()).collect() };
+    let scores: Vec<f64> = (0..records.len()).map(|p| mean_std(&score(p)).0).collect();
     let (mean_cm, std_cm) = mean_std(&scores);
+    let per_seed_mean_cm = per_seed
+        .iter()
+        .map(|r| {
+            mean_std(
+                &r.iter()
+                    .map(EpisodeRecord::min_distance_cm)
+                    .collect::<Vec<_>>(),
+            )
+            .0
+        })
+        .collect();
     let pairs = records
         .iter()
-        .map(|r| PairResult {
+        .enumerate()
+        .map(|(p, r)| PairResult {
             name: &r.name,
             success: r.outcome.as_ref().map(|o| o.success()),
             checks: r
@@ -61,7 +93,8 @@ pub fn write(out: &Path, task: &str, method: &str, records: &[EpisodeRecord]) ->
                     passed: c.passed,
                 })
                 .collect(),
-            min_distance_cm: r.min_distance_cm(),
+            min_distance_cm: scores[p],
+            per_seed_cm: score(p),
             final_distance_cm: *r.distances_cm.last().unwrap_or(&f64::NAN),
             planning_seconds: r.planning_time.as_secs_f64(),
             final_keypoints: &r.final_keypoints,
@@ -73,6 +106,8 @@ pub fn write(out: &Path, task: &str, method: &str, records: &[EpisodeRecord]) ->
         method,
         mean_cm,
         std_cm,
+        seeds,
+        per_seed_mean_cm,
         pairs,
     };
     atomic_write(

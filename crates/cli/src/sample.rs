@@ -1,21 +1,26 @@
-//! `subdiff sample`: subgoal chains from a trained diffuser for a task's test pairs, coarse to
-//! fine, and how plausible they are: each subgoal's distance to the nearest dataset state,
-//! against the straight line from start to goal at the same positions (what a planner
-//! without the diffuser would interpolate).
+//! `subdiff sample`: how good a trained diffuser's subgoals are, on held-out dataset
+//! trajectories (the tenth that training never sees): the finest level's chain between a
+//! truncation's first and last states against the trajectory's own states at the same
+//! positions, beside the straight line between the same ends.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use candle_core::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use subdiff_dataset::Dataset;
 use subdiff_diffusion::{Sampler, SubgoalDiffuser};
-use subdiff_tasks::metric::mean_std;
-use subdiff_tasks::{coverage, task_by_name};
+use subdiff_dynamics::Simulator;
+use subdiff_planner::{
+    DiffuserSampler, GeneratorConfig, LevelSampler, QualityRow, Resolution, Selection,
+    ShapeReference, StraightLine, SubgoalGenerator, chain_quality, truncations,
+};
+use subdiff_reachability::{ReachabilityModel, split};
+use subdiff_tasks::task_by_name;
 
 use crate::collect::default_dataset;
-use crate::eval::read_pairs;
 use crate::report;
 use crate::train::default_run;
 
@@ -25,19 +30,21 @@ pub struct SampleArgs {
     /// The task.
     #[arg(long)]
     task: String,
-    /// The training run (default: runs/train/<task>); its `diffuser/` checkpoint is used.
+    /// The models: a training run or a shipped export holding `diffuser/` and
+    /// `reachability/` (default: runs/train/<task>).
     #[arg(long)]
     run: Option<PathBuf>,
-    /// The dataset the distances are measured against (default: runs/data/<task>.safetensors).
+    /// The dataset whose held-out trajectories are the truth (default:
+    /// runs/data/<task>.safetensors).
     #[arg(long)]
     dataset: Option<PathBuf>,
-    /// The test set (default: assets/testsets/<task>.toml).
-    #[arg(long)]
-    pairs: Option<PathBuf>,
-    /// Only the pairs with these names (comma-separated).
-    #[arg(long, value_delimiter = ',')]
-    only: Vec<String>,
-    /// Chains per pair, each an independent descent of the hierarchy.
+    /// Truncations of held-out trajectories.
+    #[arg(long, default_value_t = 100)]
+    truncations: usize,
+    /// Fewest steps of a truncation (the finest level has 17 states).
+    #[arg(long, default_value_t = 16)]
+    min_steps: usize,
+    /// Chains sampled per truncation (their mean, and the best of them).
     #[arg(long, default_value_t = 4)]
     chains: usize,
     /// DDIM steps per level; 0 for ancestral DDPM over all the schedule's steps.
@@ -47,151 +54,149 @@ pub struct SampleArgs {
     /// model's `clip_denoised`).
     #[arg(long)]
     clip: Option<f64>,
-    /// Seed of the first chain.
+    /// Seed of the truncations and the chains.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// The output file (default: <run>/samples.json).
+    /// The output file (default: <run>/quality.json).
     #[arg(long)]
     out: Option<PathBuf>,
 }
 
 #[derive(Serialize)]
-struct PairSamples {
-    name: String,
-    start: Vec<f32>,
-    goal: Vec<f32>,
-    /// Per chain, every level of the hierarchy, `[levels][M_l][D]`, metres.
-    chains: Vec<Vec<Vec<Vec<f32>>>>,
-    /// Mean distance of the finest level's inner subgoals to the nearest dataset state.
-    diffuser_cm: f64,
-    /// The same for the straight line at the same positions.
-    straight_cm: f64,
-}
-
-#[derive(Serialize)]
-struct Samples<'a> {
+struct Quality<'a> {
     task: &'a str,
-    checkpoint: String,
+    models: String,
     sampler: String,
-    pairs: Vec<PairSamples>,
+    truncations: usize,
+    chains: usize,
+    diffuser: QualityRow,
+    straight_line: QualityRow,
 }
 
-/// Samples the chains, prints the distances and writes them to the output file.
+/// Measures both rows, prints the table and writes it to the output file.
 pub fn run(args: &SampleArgs) -> Result<()> {
+    anyhow::ensure!(args.chains >= 1, "--chains must be at least 1");
     let task = task_by_name(&args.task)?;
-    let set = read_pairs(task.as_ref(), args.pairs.as_deref(), &args.only)?;
     let run = args.run.clone().unwrap_or_else(|| default_run(task.name()));
-    let checkpoint = run.join("diffuser");
-    let mut model = SubgoalDiffuser::load(&checkpoint, &Device::Cpu)?;
+    let device = Device::Cpu;
+    let mut model = SubgoalDiffuser::load(&run.join("diffuser"), &device)?;
     if let Some(clip) = args.clip {
         model = model.with_clip_denoised(clip);
     }
+    let reach = Arc::new(ReachabilityModel::load(&run.join("reachability"), &device)?);
     let d = task.model().num_keypoints() * 3;
-    if model.config().unet.state_dim != d {
-        bail!(
-            "{}: a diffuser of {}-value states, the {} task's have {d}",
-            checkpoint.display(),
-            model.config().unet.state_dim,
-            task.name()
-        );
-    }
+    anyhow::ensure!(
+        model.config().unet.state_dim == d && reach.state_dim() == d,
+        "{}: models of {}-value states, the {} task's have {d}",
+        run.display(),
+        model.config().unet.state_dim,
+        task.name()
+    );
     let dataset_path = args
         .dataset
         .clone()
         .unwrap_or_else(|| default_dataset(task.name()));
     let dataset = Dataset::read(&dataset_path)?;
+    let held_out = split(&dataset, reach.config().holdout_every, true);
+    let truncations = truncations(
+        &dataset,
+        &held_out,
+        args.truncations,
+        args.min_steps,
+        args.seed,
+    );
     let sampler = match args.ddim {
         0 => Sampler::Ddpm,
         n => Sampler::Ddim(n),
     };
-    let bar = ProgressBar::new((set.pairs.len() * args.chains) as u64).with_style(
-        ProgressStyle::with_template("{msg:>16} [{bar:30}] {pos}/{len} chains, ETA {eta}")
+    let hierarchy = model.config().hierarchy.clone();
+    // The finest level at even positions: where the truth lies.
+    let config = GeneratorConfig {
+        redistribution: false,
+        resolution: Resolution::Fixed(hierarchy.len() - 1),
+        chains: 1,
+        selection: Selection::First,
+        ddim_steps: args.ddim,
+    };
+    let horizon = reach.config().horizon;
+    let generator = |sampler: Box<dyn LevelSampler>| {
+        SubgoalGenerator::new(sampler, reach.clone(), config.clone(), horizon)
+    };
+    let diffuser = generator(Box::new(DiffuserSampler::new(Arc::new(model), sampler)))?;
+    let straight = generator(Box::new(StraightLine::new(hierarchy)))?;
+
+    let reference = Simulator::new(task.model())?.observe().stacked_keypoints();
+    let pairs = task.rigid_pairs();
+    let shape = ShapeReference {
+        reference: &reference,
+        pairs: &pairs,
+    };
+    let bar = ProgressBar::new((truncations.len() * (args.chains + 1)) as u64).with_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} chains, ETA {eta}")
             .expect("a valid template")
             .progress_chars("=> "),
     );
-    let mut pairs = Vec::new();
-    for pair in &set.pairs {
-        bar.set_message(pair.name.clone());
-        let mut sim = task.start(pair.seed)?;
-        pair.start.play(&pair.name, &mut sim, usize::MAX)?;
-        let start: Vec<f32> = sim
-            .observe()
-            .stacked_keypoints()
-            .iter()
-            .map(|&v| v as f32)
-            .collect();
-        let goal: Vec<f32> = pair.goal.iter().map(|&v| v as f32).collect();
-        let mut chains = Vec::new();
-        for c in 0..args.chains {
-            let seed = args.seed.wrapping_add(c as u64);
-            let levels = model
-                .sample_hierarchy(&start, &goal, None, sampler, seed)
-                .with_context(|| format!("pair `{}`", pair.name))?;
-            chains.push(levels);
-            bar.inc(1);
-        }
-        let finest = |chain: &Vec<Vec<Vec<f32>>>| -> Vec<Vec<f64>> {
-            let level = &chain[chain.len() - 1];
-            level[1..level.len() - 1]
-                .iter()
-                .map(|s| s.iter().map(|&v| f64::from(v)).collect())
-                .collect()
-        };
-        let subgoals: Vec<Vec<f64>> = chains.iter().flat_map(finest).collect();
-        let m = chains[0].last().map_or(2, Vec::len);
-        let straight: Vec<Vec<f64>> = (1..m - 1)
-            .map(|j| {
-                let t = j as f64 / (m - 1) as f64;
-                start
-                    .iter()
-                    .zip(&goal)
-                    .map(|(&a, &b)| f64::from(a) + t * f64::from(b - a))
-                    .collect()
-            })
-            .collect();
-        let mean = |goals: &[Vec<f64>]| mean_std(&coverage(&dataset, goals)).0;
-        pairs.push(PairSamples {
-            name: pair.name.clone(),
-            diffuser_cm: mean(&subgoals),
-            straight_cm: mean(&straight),
-            start,
-            goal,
-            chains,
-        });
-    }
+    bar.set_message("diffuser");
+    let chains = args.chains as u64;
+    let diffuser_row = chain_quality(
+        &diffuser,
+        &dataset,
+        &truncations,
+        args.chains,
+        &shape,
+        args.seed,
+        &mut || bar.inc(chains),
+    )
+    .with_context(|| format!("sampling from {}", run.display()))?;
+    bar.set_message("straight line");
+    let straight_row = chain_quality(
+        &straight,
+        &dataset,
+        &truncations,
+        1,
+        &shape,
+        args.seed,
+        &mut || bar.inc(1),
+    )?;
     bar.finish_and_clear();
 
     println!(
-        "{} chains a pair, {sampler:?}, from {}: mean distance of the finest level's subgoals to the nearest state of {}",
+        "{} truncations (≥ {} steps) of the {} held-out trajectories of {}; {} chains each, {sampler:?}, finest level at even positions; models {}",
+        truncations.len(),
+        args.min_steps,
+        held_out.len(),
+        dataset_path.display(),
         args.chains,
-        checkpoint.display(),
-        dataset_path.display()
+        run.display()
     );
+    let shape_name = match task.name() {
+        "rope" => "link-length err cm",
+        _ => "cover rigidity err cm",
+    };
     println!(
-        "{:>16}  {:>12}  {:>14}",
-        "pair", "diffuser cm", "straight cm"
+        "{:<14} {:>14} {:>16} {:>22} {:>12}",
+        "chain", "error cm", "best-of-N cm", shape_name, "largest d̂"
     );
-    for p in &pairs {
+    for (name, row) in [
+        ("diffuser", &diffuser_row),
+        ("straight line", &straight_row),
+    ] {
         println!(
-            "{:>16}  {:>12.2}  {:>14.2}",
-            p.name, p.diffuser_cm, p.straight_cm
+            "{name:<14} {:>14.2} {:>16.2} {:>22.3} {:>12.2}",
+            row.mean.error_cm, row.best_error_cm, row.mean.shape_cm, row.mean.largest_distance
         );
     }
-    let column = |f: fn(&PairSamples) -> f64| mean_std(&pairs.iter().map(f).collect::<Vec<_>>());
-    let ((dm, ds), (sm, ss)) = (column(|p| p.diffuser_cm), column(|p| p.straight_cm));
-    println!(
-        "{:>16}  {dm:>6.2} ± {ds:<4.2}  {sm:>8.2} ± {ss:<4.2}",
-        "mean ± std"
-    );
-
-    let out = args.out.clone().unwrap_or_else(|| run.join("samples.json"));
-    let samples = Samples {
+    let out = args.out.clone().unwrap_or_else(|| run.join("quality.json"));
+    let quality = Quality {
         task: task.name(),
-        checkpoint: checkpoint.display().to_string(),
+        models: run.display().to_string(),
         sampler: format!("{sampler:?}"),
-        pairs,
+        truncations: truncations.len(),
+        chains: args.chains,
+        diffuser: diffuser_row,
+        straight_line: straight_row,
     };
-    report::atomic_write(&out, &serde_json::to_vec(&samples)?)?;
-    println!("chains in {}", out.display());
+    report::atomic_write(&out, &serde_json::to_vec_pretty(&quality)?)?;
+    println!("table in {}", out.display());
     Ok(())
 }

@@ -117,8 +117,9 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
     assert!(!run.status.success());
     assert!(text(&run).contains("another config"), "{}", text(&run));
 
-    // Chains from the trained diffuser, and one clear error for a run that is not there.
-    let samples = path("samples.json");
+    // Subgoal quality on held-out trajectories, and one clear error for a run that is not
+    // there.
+    let quality = path("quality.json");
     let sample = |run: &str| {
         let args = [
             "sample",
@@ -128,31 +129,28 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
             run,
             "--dataset",
             &merged,
-            "--only",
-            "hairpin",
+            "--truncations",
+            "3",
             "--chains",
             "2",
             "--clip",
             "2",
             "--out",
-            &samples,
+            &quality,
         ];
         subdiff(&args, dir.path())
     };
     let run = sample(&run_dir);
     assert!(run.status.success(), "{}", text(&run));
-    assert!(text(&run).contains("straight"), "{}", text(&run));
+    assert!(text(&run).contains("straight line"), "{}", text(&run));
     let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(&samples).unwrap()).unwrap();
-    let chains = &json["pairs"][0]["chains"];
-    assert_eq!(chains.as_array().unwrap().len(), 2);
-    let lengths: Vec<usize> = chains[0]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|level| level.as_array().unwrap().len())
-        .collect();
-    assert_eq!(lengths, [2, 3, 5]);
+        serde_json::from_slice(&std::fs::read(&quality).unwrap()).unwrap();
+    assert_eq!(json["truncations"], 3);
+    for row in ["diffuser", "straight_line"] {
+        let error = json[row]["mean"]["error_cm"].as_f64().unwrap();
+        assert!(error.is_finite() && error > 0.0, "{row}: {error}");
+        assert!(json[row]["best_error_cm"].as_f64().unwrap() <= error + 1e-9);
+    }
     let run = sample(&path("no-such-run"));
     assert!(!run.status.success());
     let message = text(&run);
@@ -160,6 +158,53 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
         message.contains("no-such-run") && message.lines().count() <= 2,
         "{message}"
     );
+
+    // The Subgoal Diffuser in closed loop with these (toy) models, two seeds per pair: a
+    // chain at steps 0 and 10, each episode kept with its picture.
+    let out = path("eval");
+    let eval = [
+        "eval",
+        "--task",
+        "rope",
+        "--method",
+        "subgoal-diffuser",
+        "--models",
+        &run_dir,
+        "--only",
+        "hairpin",
+        "--steps",
+        "12",
+        "--seeds",
+        "0,1",
+        "--out",
+        &out,
+    ];
+    let run = subdiff(&eval, dir.path());
+    assert!(run.status.success(), "{}", text(&run));
+    let results: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("eval/results.json")).unwrap())
+            .unwrap();
+    assert_eq!(results["method"], "subgoal-diffuser");
+    assert_eq!(
+        results["pairs"][0]["per_seed_cm"].as_array().unwrap().len(),
+        2
+    );
+    let episodes: Vec<String> = std::fs::read_dir(dir.path().join("eval/episodes"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(episodes.iter().filter(|n| n.ends_with(".svg")).count(), 2);
+    let kept = episodes.iter().find(|n| n.ends_with(".json")).unwrap();
+    let record: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(dir.path().join("eval/episodes").join(kept)).unwrap(),
+    )
+    .unwrap();
+    let steps = record["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 12);
+    let generated: Vec<usize> = (0..12)
+        .filter(|&t| !steps[t]["generation"].is_null())
+        .collect();
+    assert_eq!(generated, [0, 10]);
 }
 
 #[test]

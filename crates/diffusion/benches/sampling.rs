@@ -1,6 +1,6 @@
 //! Sampling latency of the default diffuser (untrained weights: the cost does not depend on
-//! them): one 17-subgoal chain with DDIM-10, and one chain down the whole hierarchy 2 → 17
-//! (levels 3, 5, 7, 9, 17, each DDIM-10, each conditioned on the previous).
+//! them): one 17-subgoal chain with DDIM-10. (The whole adaptive regeneration, the level loop
+//! down the hierarchy, is the planner crate's `regeneration` benchmark.)
 
 use candle_core::Device;
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -27,13 +27,6 @@ fn sampling(c: &mut Criterion) {
                 scene: None,
             };
             model.sample_level(&query, 1, Sampler::Ddim(10), 1).unwrap()
-        })
-    });
-    group.bench_function("hierarchy_2_to_17_ddim10", |b| {
-        b.iter(|| {
-            model
-                .sample_hierarchy(&start, &goal, None, Sampler::Ddim(10), 1)
-                .unwrap()
         })
     });
     group.finish();

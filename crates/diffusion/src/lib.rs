@@ -70,7 +70,7 @@ mod unet;
 pub use data::{LevelBatch, even_indices, level_batch};
 pub use error::{DiffusionError, Result};
 pub use interpolation::{even_positions, interpolation_matrix};
-pub use model::{DiffuserConfig, LevelQuery, SubgoalDiffuser};
+pub use model::{DiffuserConfig, LevelQuery, Normalization, SubgoalDiffuser};
 pub use process::{
     Conditioned, Denoiser, Sampler, denoising_loss, gaussian, inpaint, q_sample, sample,
 };

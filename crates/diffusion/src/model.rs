@@ -43,8 +43,23 @@ pub struct DiffuserConfig {
     /// units (to mimic prediction errors at test time).
     pub condition_noise: f64,
     /// Sampling clamps each step's estimate of the clean chain to ±this, in normalised units
-    /// (the data's standard deviations).
+    /// (standard deviations with [`Normalization::Standard`]; with [`Normalization::Range`],
+    /// 1 is the edge of the training data's range).
     pub clip_denoised: f64,
+    /// How states are normalised (fit on the training trajectories).
+    pub normalization: Normalization,
+}
+
+/// How the diffuser normalises states, per coordinate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Normalization {
+    /// (x − mean) / std.
+    #[default]
+    Standard,
+    /// The data's range onto [−1, 1] (Diffuser's min–max normaliser): with `clip_denoised`
+    /// = 1, every x̂₀ stays inside the box of the training states.
+    Range,
 }
 
 impl Default for DiffuserConfig {
@@ -58,6 +73,7 @@ impl Default for DiffuserConfig {
             coarse_to_fine: true,
             condition_noise: 0.1,
             clip_denoised: 4.0,
+            normalization: Normalization::Standard,
         }
     }
 }
@@ -81,6 +97,12 @@ impl DiffuserConfig {
             return fail(format!(
                 "the hierarchy must start at 2 and grow: {:?}",
                 self.hierarchy
+            ));
+        }
+        if !(self.clip_denoised.is_finite() && self.clip_denoised > 0.0) {
+            return fail(format!(
+                "clip_denoised must be positive, got {}",
+                self.clip_denoised
             ));
         }
         if self.unet.local_dim == 0 || self.encoder_hidden == 0 {
@@ -315,39 +337,6 @@ impl SubgoalDiffuser {
             chain[length - 1] = query.o_goal.to_vec();
         }
         Ok(chains)
-    }
-}
-
-impl SubgoalDiffuser {
-    /// One chain down the whole hierarchy, coarse to fine: level 0 is (o_cur, o_G), each
-    /// later level of the config's hierarchy refines the one before from evenly spaced
-    /// positions. Returns every level's chain, `[levels][M_l][D]` in metres. (Inference-time
-    /// redistribution moves the positions: call [`Self::sample_level`] level by level.)
-    pub fn sample_hierarchy(
-        &self,
-        o_cur: &[f32],
-        o_goal: &[f32],
-        scene: Option<&[f32]>,
-        sampler: Sampler,
-        seed: u64,
-    ) -> Result<Vec<Vec<Vec<f32>>>> {
-        let mut levels = vec![vec![o_cur.to_vec(), o_goal.to_vec()]];
-        for (l, &length) in self.config.hierarchy.iter().enumerate().skip(1) {
-            let previous = &levels[l - 1];
-            let query = LevelQuery {
-                o_cur,
-                o_goal,
-                previous,
-                positions: &even_positions(previous.len()),
-                length,
-                scene,
-            };
-            // A stream of its own per level (a golden-ratio stride keeps them apart).
-            let level_seed = seed ^ (l as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-            let mut chain = self.sample_level(&query, 1, sampler, level_seed)?;
-            levels.push(chain.remove(0));
-        }
-        Ok(levels)
     }
 }
 

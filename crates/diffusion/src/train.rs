@@ -15,7 +15,7 @@ use subdiff_nn::{AdamW, AdamWConfig, Normalizer, Params, checkpoint};
 use crate::data::level_batch;
 use crate::error::{DiffusionError, Result};
 use crate::interpolation::even_positions;
-use crate::model::{DiffuserConfig, SubgoalDiffuser};
+use crate::model::{DiffuserConfig, Normalization, SubgoalDiffuser};
 use crate::process::denoising_loss;
 
 /// The checkpoint kind.
@@ -84,7 +84,10 @@ impl<'a> DiffusionTrainer<'a> {
         let states = ids
             .iter()
             .flat_map(|&i| (0..=dataset.horizon()).map(move |t| dataset.state(i, t)));
-        let normalizer = Normalizer::fit(states, d, 1e-3);
+        let normalizer = match config.model.normalization {
+            Normalization::Standard => Normalizer::fit(states, d, 1e-3),
+            Normalization::Range => Normalizer::fit_range(states, d, 1e-3),
+        };
         let model =
             SubgoalDiffuser::new(&config.model, normalizer, Params::new(config.seed, device))?;
         let optimizer = AdamW::new(config.optimizer.clone(), model.unet().params())?;
@@ -228,6 +231,22 @@ impl<'a> DiffusionTrainer<'a> {
         );
         tensors.extend(self.optimizer.state());
         tensors.extend(self.model.normalizer().named_tensors(params.device())?);
+        let config = toml::Table::try_from(&self.config).expect("configs serialise");
+        Ok(checkpoint::save(dir, KIND, self.steps(), config, &tensors)?)
+    }
+
+    /// Saves an inference export to the folder `dir`: what sampling needs and nothing else
+    /// (the config, the EMA weights, the normaliser; no raw weights, no optimiser moments).
+    /// [`SubgoalDiffuser::load`] reads it like a training checkpoint; training cannot resume
+    /// from it.
+    pub fn export(&self, dir: &Path) -> Result<()> {
+        let mut tensors: Vec<(String, Tensor)> = self
+            .ema
+            .iter()
+            .map(|(n, t)| (format!("ema.{n}"), t.clone()))
+            .collect();
+        let device = self.model.unet().params().device();
+        tensors.extend(self.model.normalizer().named_tensors(device)?);
         let config = toml::Table::try_from(&self.config).expect("configs serialise");
         Ok(checkpoint::save(dir, KIND, self.steps(), config, &tensors)?)
     }

@@ -9,7 +9,7 @@
 use candle_core::Device;
 use subdiff_diffusion::{
     DiffuserConfig, DiffusionTrainer, LevelQuery, Sampler, ScheduleConfig, SubgoalDiffuser,
-    TrainConfig, UnetConfig,
+    TrainConfig, UnetConfig, even_positions,
 };
 use subdiff_nn::AdamWConfig;
 
@@ -36,6 +36,7 @@ fn config(coarse_to_fine: bool) -> TrainConfig {
             coarse_to_fine,
             condition_noise: 0.05,
             clip_denoised: 4.0,
+            ..DiffuserConfig::default()
         },
         optimizer: AdamWConfig {
             learning_rate: 2e-3,
@@ -151,9 +152,27 @@ fn the_previous_level_decides_the_way_round_and_samples_stay_on_the_data() {
     let (start, goal) = ([-1.0f32, 0.0, 0.0], [1.0f32, 0.0, 0.0]);
     let mut consistent = 0;
     for seed in 0..20 {
-        let levels = model
-            .sample_hierarchy(&start, &goal, None, Sampler::Ddim(10), seed)
-            .unwrap();
+        // The level loop of the planner crate, with even positions: each level refines the
+        // one before.
+        let mut levels = vec![vec![start.to_vec(), goal.to_vec()]];
+        for (l, &length) in model.config().hierarchy.iter().enumerate().skip(1) {
+            let previous = levels[l - 1].clone();
+            let query = LevelQuery {
+                o_cur: &start,
+                o_goal: &goal,
+                previous: &previous,
+                positions: &even_positions(previous.len()),
+                length,
+                scene: None,
+            };
+            let seed = seed * 10 + l as u64;
+            levels.push(
+                model
+                    .sample_level(&query, 1, Sampler::Ddim(10), seed)
+                    .unwrap()
+                    .remove(0),
+            );
+        }
         let lengths: Vec<usize> = levels.iter().map(Vec::len).collect();
         assert_eq!(lengths, [2, 3, 5]);
         for level in &levels {

@@ -33,6 +33,10 @@ pub struct MppiConfig {
     pub u_init: Vec<f64>,
     /// Controls returned by each command (and shifted out of the nominal sequence); default 1.
     pub u_per_command: usize,
+    /// Add pytorch_mppi's control-cost term λ Σₜ Uₜᵀ Σ⁻¹ εₜ to each sample's cost (U the
+    /// nominal sequence, ε the sample's noise): the information-theoretic MPPI's penalty on
+    /// moving the plan. Off by default, as the paper does not state it.
+    pub control_cost: bool,
     /// Seed of the sampling noise; each command and iteration derives its own stream from it.
     pub seed: u64,
 }
@@ -50,6 +54,7 @@ impl Default for MppiConfig {
             u_max: vec![0.02; 3],
             u_init: vec![0.0; 3],
             u_per_command: 1,
+            control_cost: false,
             seed: 0,
         }
     }

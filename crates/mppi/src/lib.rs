@@ -20,7 +20,7 @@ mod noise;
 mod optimizer;
 mod problem;
 
-pub use chain::{DEFAULT_REACH_THRESHOLD, SubgoalChain, stacked_distance};
+pub use chain::{DEFAULT_REACH_THRESHOLD, ReachRule, SubgoalChain, stacked_distance};
 pub use config::MppiConfig;
 pub use error::{EvalError, MppiError, Result};
 pub use goal_set::{GoalSetConfig, GoalSetCost};

@@ -5,6 +5,8 @@
 //! 1. draw ε ~ N(0, Σ) `[K,H,du]`; clamp U + ε to the bounds and recompute ε from the clamped
 //!    controls, so that every sample respects the bounds;
 //! 2. evaluate the K sequences (the caller's [`BatchCost`]); non-finite costs get zero weight;
+//!    with `control_cost` on, each sample's cost also gets pytorch_mppi's control-cost term
+//!    λ Σₜ Uₜᵀ Σ⁻¹ εₖₜ;
 //! 3. w = softmax(−(c − min c)/λ);
 //! 4. U ← U + Σₖ wₖ εₖ (a convex combination of clamped samples, so within bounds too).
 //!
@@ -148,6 +150,18 @@ impl Mppi {
         problem
             .evaluate(start, &batch, &mut self.costs)
             .map_err(MppiError::Evaluation)?;
+        if config.control_cost {
+            for (cost, noise) in self
+                .costs
+                .iter_mut()
+                .zip(self.noise.chunks_exact(self.nominal.len()))
+            {
+                let term: f64 = (0..noise.len())
+                    .map(|j| self.nominal[j] * noise[j] / config.noise_sigma[j % du])
+                    .sum();
+                *cost += config.temperature * term;
+            }
+        }
         let diagnostics = softmax_weights(&self.costs, config.temperature, &mut self.weights)?;
         for (w, noise) in self
             .weights

@@ -1,5 +1,7 @@
-//! `Normalizer`: per-feature mean and standard deviation fit on the data, applied as
-//! (x − mean) / std and stored with the checkpoint.
+//! `Normalizer`: a per-feature affine map (x − centre) / scale fit on the data and stored with
+//! the checkpoint: the mean and standard deviation ([`Normalizer::fit`]), or the middle and
+//! half-width of the data's range ([`Normalizer::fit_range`], Diffuser's min–max choice, which
+//! sends every training value into [−1, 1]).
 
 use candle_core::{Device, Tensor};
 
@@ -30,6 +32,29 @@ impl Normalizer {
             .zip(&sq)
             .map(|(s, q)| (((q / n) - (s / n).powi(2)).max(0.0).sqrt() as f32).max(min_std))
             .collect();
+        Self { mean, std }
+    }
+
+    /// Fits the data's range on `rows` (each of D features): centre (min + max) / 2 and scale
+    /// (max − min) / 2, floored at `min_half_range`, so that every row maps into [−1, 1].
+    pub fn fit_range<'a>(
+        rows: impl Iterator<Item = &'a [f32]>,
+        dim: usize,
+        min_half_range: f32,
+    ) -> Self {
+        let (mut lo, mut hi) = (vec![f32::INFINITY; dim], vec![f32::NEG_INFINITY; dim]);
+        for row in rows {
+            for ((l, h), &x) in lo.iter_mut().zip(hi.iter_mut()).zip(row) {
+                *l = l.min(x);
+                *h = h.max(x);
+            }
+        }
+        let (mut mean, mut std) = (Vec::with_capacity(dim), Vec::with_capacity(dim));
+        for (&l, &h) in lo.iter().zip(&hi) {
+            let (l, h) = if l <= h { (l, h) } else { (0.0, 0.0) };
+            mean.push(0.5 * (l + h));
+            std.push((0.5 * (h - l)).max(min_half_range));
+        }
         Self { mean, std }
     }
 

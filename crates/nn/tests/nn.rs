@@ -152,6 +152,18 @@ fn the_normalizer_standardises_each_feature() {
 }
 
 #[test]
+fn the_range_normalizer_sends_the_data_into_minus_one_one() {
+    let rows: Vec<[f32; 2]> = vec![[1.0, 10.0], [3.0, 10.0], [5.0, 10.0], [2.0, 10.0]];
+    let norm = Normalizer::fit_range(rows.iter().map(|r| r.as_slice()), 2, 1e-3);
+    let x = Tensor::new(&[[1.0f32, 10.0], [5.0, 10.0], [2.0, 10.0]], &Device::Cpu).unwrap();
+    let z = norm.normalize(&x).unwrap().to_vec2::<f32>().unwrap();
+    assert_eq!((z[0][0], z[1][0], z[2][0]), (-1.0, 1.0, -0.5), "{z:?}");
+    assert_eq!(z[0][1], 0.0); // a constant feature: half-range floored
+    let empty = Normalizer::fit_range(std::iter::empty(), 2, 1e-3);
+    assert!(empty.normalize(&x).unwrap().to_vec2::<f32>().unwrap()[0][0].is_finite());
+}
+
+#[test]
 fn conv1d_matches_candle_forward_and_finite_differences_backward_for_batches() {
     let device = Device::Cpu;
     let mut p = Params::new(4, &device);

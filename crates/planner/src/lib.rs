@@ -1,6 +1,16 @@
-//! The Subgoal Diffuser system: subgoal generation, the MPC loop, the MPPI-alone planner and
-//! the baselines, each a [`subdiff_tasks::Planner`]. So far: [`MppiPlanner`] (MPPI alone) and
-//! [`GoalSetRollouts`], MPPI's batched cost over MuJoCo rollouts and the paper's goal-set cost.
+//! The Subgoal Diffuser system (the paper's Method section, 4.1 to 4.3): subgoal chains
+//! generated coarse to fine, refined until every subgoal is reachable, tracked by MPPI with
+//! the goal-set cost and regenerated every 10 control steps; MPPI alone and the control rows.
+//!
+//! - [`SubgoalGenerator`]: the level loop (redistribution by d̂, [`Resolution`]) over a
+//!   [`LevelSampler`] (the trained diffuser, or the [`StraightLine`]) and a [`Reachability`]
+//!   estimate;
+//! - [`ChainTracker`]: MPPI over the remaining chain, rollouts in MuJoCo
+//!   ([`GoalSetRollouts`]); [`MppiPlanner`] is it with the goal alone;
+//! - [`SubgoalPlanner`]: a [`SubgoalSource`] (the generator, or the [`Oracle`]) regenerating
+//!   the chain on a schedule, the tracker following it: a [`subdiff_tasks::Planner`];
+//! - [`PlannerConfig`] (TOML) and [`Method`], whose one factory builds every planner;
+//! - [`chain_quality`]: generated chains against held-out dataset trajectories.
 //!
 //! ```
 //! use subdiff_dynamics::{ControlConfig, Model, RolloutPool, Rollouts, Simulator};
@@ -31,8 +41,34 @@
 //! ```
 #![warn(missing_docs)]
 
+mod config;
+mod error;
+mod generator;
+mod level_sampler;
+mod method;
 mod mppi_planner;
+mod quality;
+mod reach;
+mod redistribution;
+mod resolution;
 mod rollout_cost;
+mod source;
+mod subgoal_planner;
+mod tracker;
 
+pub use config::PlannerConfig;
+pub use error::{Error, Result};
+pub use generator::{Generated, GeneratorConfig, Selection, SubgoalGenerator};
+pub use level_sampler::{DiffuserSampler, LevelSampler, StraightLine};
+pub use method::{Method, Models};
 pub use mppi_planner::MppiPlanner;
+pub use quality::{
+    ChainScores, QualityRow, ShapeReference, Truncation, chain_quality, truncations,
+};
+pub use reach::{Reachability, largest, segment_distances};
+pub use redistribution::redistributed_positions;
+pub use resolution::Resolution;
 pub use rollout_cost::GoalSetRollouts;
+pub use source::{GeneratorSource, Oracle, SubgoalSource};
+pub use subgoal_planner::SubgoalPlanner;
+pub use tracker::ChainTracker;

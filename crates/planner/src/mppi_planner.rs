@@ -1,25 +1,18 @@
-//! `MppiPlanner`: MPPI alone (the paper's baseline): the goal as a one-element chain of the
-//! goal-set cost, rollouts in MuJoCo, the paper's parameters.
+//! `MppiPlanner`: MPPI alone (the paper's baseline): the [`ChainTracker`] with the goal as a
+//! one-element chain, the paper's parameters.
 
 use std::time::Instant;
 
-use subdiff_dynamics::{Model, Observation, PhysicsState, RolloutPool, Rollouts};
-use subdiff_mppi::{GoalSetConfig, Mppi, MppiConfig};
-use subdiff_sdf::Scene;
-use subdiff_tasks::{PlanStep, Planner};
+use subdiff_dynamics::{Model, Observation, PhysicsState};
+use subdiff_mppi::{GoalSetConfig, MppiConfig, ReachRule};
+use subdiff_tasks::{Episode, PlanStep, Planner, PlannerError};
 
-use crate::rollout_cost::GoalSetRollouts;
+use crate::error::Result;
+use crate::tracker::ChainTracker;
 
 /// MPPI towards the final goal only.
 pub struct MppiPlanner {
-    pool: RolloutPool,
-    rollouts: Rollouts,
-    config: MppiConfig,
-    goal_set: GoalSetConfig,
-    mppi: Mppi,
-    subgoals: Vec<Vec<f64>>,
-    scene: Scene,
-    previous: [f64; 3],
+    tracker: ChainTracker,
 }
 
 impl MppiPlanner {
@@ -29,19 +22,9 @@ impl MppiPlanner {
         config: MppiConfig,
         goal_set: GoalSetConfig,
         threads: usize,
-    ) -> Result<Self, String> {
-        let pool = RolloutPool::new(model, threads).map_err(|e| e.to_string())?;
-        let mppi = Mppi::new(config.clone()).map_err(|e| e.to_string())?;
-        Ok(Self {
-            rollouts: Rollouts::new(config.num_samples, config.horizon, model.num_keypoints()),
-            pool,
-            config,
-            goal_set,
-            mppi,
-            subgoals: Vec::new(),
-            scene: Scene::default(),
-            previous: [0.0; 3],
-        })
+    ) -> Result<Self> {
+        let tracker = ChainTracker::new(model, config, goal_set, ReachRule::default(), threads)?;
+        Ok(Self { tracker })
     }
 }
 
@@ -50,42 +33,26 @@ impl Planner for MppiPlanner {
         "mppi"
     }
 
-    fn reset(&mut self, goal: &[f64], scene: &Scene, seed: u64) -> Result<(), String> {
-        let config = MppiConfig {
-            seed,
-            ..self.config.clone()
-        };
-        self.mppi = Mppi::new(config).map_err(|e| e.to_string())?;
-        self.subgoals = vec![goal.to_vec()];
-        self.scene = scene.clone();
-        self.previous = [0.0; 3];
-        Ok(())
+    fn reset(&mut self, episode: &Episode) -> Result<(), PlannerError> {
+        Ok(self
+            .tracker
+            .reset(&episode.goal, &episode.scene, episode.seed)?)
     }
 
     fn plan(
         &mut self,
-        _observation: &Observation,
+        observation: &Observation,
         state: &PhysicsState,
         _step: usize,
-    ) -> Result<PlanStep, String> {
+    ) -> Result<PlanStep, PlannerError> {
         let began = Instant::now();
-        let mut cost = GoalSetRollouts::new(
-            &self.pool,
-            &mut self.rollouts,
-            &self.goal_set,
-            &self.subgoals,
-            &self.scene,
-            self.previous,
-        );
         let command = self
-            .mppi
-            .command(state, &mut cost)
-            .map_err(|e| e.to_string())?;
-        let u = [command.actions[0], command.actions[1], command.actions[2]];
-        self.previous = u;
+            .tracker
+            .command(&observation.stacked_keypoints(), state)?;
         Ok(PlanStep {
-            command: u,
-            subgoals: None,
+            command,
+            subgoals: self.tracker.remaining().len(),
+            generation: None,
             elapsed: began.elapsed(),
         })
     }

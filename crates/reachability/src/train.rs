@@ -101,15 +101,28 @@ impl<'a> Trainer<'a> {
         &self.model
     }
 
+    /// Saves an inference export to the folder `dir`: weights, normaliser and config, no
+    /// optimiser moments ([`ReachabilityModel::load`](crate::ReachabilityModel::load) reads
+    /// it; training cannot resume from it).
+    pub fn export(&self, dir: &Path) -> Result<()> {
+        self.write(dir, false)
+    }
+
     /// Saves weights, optimiser moments, normaliser and config into the folder `dir`.
     pub fn save(&self, dir: &Path) -> Result<()> {
+        self.write(dir, true)
+    }
+
+    fn write(&self, dir: &Path, with_moments: bool) -> Result<()> {
         let mut tensors: Vec<(String, Tensor)> = self
             .model
             .params()
             .vars()
             .map(|(n, v)| (n.to_string(), v.as_tensor().clone()))
             .collect();
-        tensors.extend(self.optimizer.state());
+        if with_moments {
+            tensors.extend(self.optimizer.state());
+        }
         tensors.extend(
             self.model
                 .normalizer()

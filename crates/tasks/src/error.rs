@@ -39,14 +39,15 @@ pub enum TaskError {
     #[error("unknown task `{0}` (known: rope, notebook)")]
     UnknownTask(String),
     /// The planner failed during an episode.
-    #[error("planner {planner} at step {step}: {message}")]
+    #[error("planner {planner} at step {step}: {source}")]
     Planner {
         /// The planner's name.
         planner: String,
-        /// The control step.
+        /// The control step (0 for a failed reset).
         step: usize,
-        /// What it said.
-        message: String,
+        /// What went wrong.
+        #[source]
+        source: crate::planner::PlannerError,
     },
 }
 

@@ -27,3 +27,21 @@ pub fn mean_std(values: &[f64]) -> (f64, f64) {
     let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n;
     (mean, var.sqrt())
 }
+
+/// How unlike the object a state is: the mean absolute change, metres, of the distances
+/// between the keypoint pairs `pairs` from those of `reference` (the object as modelled). For
+/// the rope, the error of its link lengths; for the notebook, how far its covers bend. Both
+/// states hold K × 3 values.
+pub fn shape_error(state: &[f64], reference: &[f64], pairs: &[(usize, usize)]) -> f64 {
+    let distance = |s: &[f64], (i, j): (usize, usize)| {
+        (0..3)
+            .map(|c| (s[3 * i + c] - s[3 * j + c]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let total: f64 = pairs
+        .iter()
+        .map(|&p| (distance(state, p) - distance(reference, p)).abs())
+        .sum();
+    total / pairs.len().max(1) as f64
+}

@@ -63,6 +63,14 @@ impl Task for NotebookTask {
         1 + OBSTACLES.len()
     }
 
+    /// Every pair of one cover's five keypoints (each cover is rigid).
+    fn rigid_pairs(&self) -> Vec<(usize, usize)> {
+        let cover = |first: usize| {
+            (first..first + 5).flat_map(move |i| (i + 1..first + 5).map(move |j| (i, j)))
+        };
+        cover(0).chain(cover(5)).collect()
+    }
+
     fn workspace(&self) -> Aabb {
         Aabb {
             min: [-0.45, -0.45, 0.005],

@@ -49,6 +49,13 @@ impl Task for RopeTask {
         200
     }
 
+    /// Consecutive keypoints, one link (5 cm) apart.
+    fn rigid_pairs(&self) -> Vec<(usize, usize)> {
+        (1..self.model.num_keypoints())
+            .map(|i| (i - 1, i))
+            .collect()
+    }
+
     fn workspace(&self) -> Aabb {
         Aabb {
             min: [-0.45, -0.45, HEIGHT],

@@ -1,4 +1,5 @@
-//! The episode runner: a planner in closed loop with the simulator, recording the metric.
+//! The episode runner: a planner in closed loop with the simulator, recording the metric and,
+//! per control step, what the planner followed and how long it took.
 
 use std::time::Duration;
 
@@ -6,8 +7,20 @@ use subdiff_dynamics::Simulator;
 
 use crate::error::{Result, TaskError};
 use crate::metric::distance_cm;
-use crate::planner::Planner;
+use crate::planner::{Generation, Planner};
 use crate::task::{Episode, Outcome, Task};
+
+/// What a planner did at one control step.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepRecord {
+    /// Subgoals remaining in the chain followed, the final goal included (the last
+    /// `subgoals` of the latest generation); 0 for a planner without a chain.
+    pub subgoals: usize,
+    /// The chain generated at this step, if one was (with its level, largest d̂ and time).
+    pub generation: Option<Generation>,
+    /// Time spent planning this step, generating included, seconds.
+    pub seconds: f64,
+}
 
 /// What happened in one episode.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -18,12 +31,18 @@ pub struct EpisodeRecord {
     pub distances_cm: Vec<f64>,
     /// Gripper positions at the start and after each step, metres.
     pub gripper: Vec<[f64; 3]>,
+    /// The keypoints at the start, K × 3 values.
+    #[serde(default)]
+    pub start_keypoints: Vec<f64>,
     /// The keypoints at the end, K × 3 values.
     pub final_keypoints: Vec<f64>,
     /// The goal, K × 3 values.
     pub goal: Vec<f64>,
     /// Total planning time.
     pub planning_time: Duration,
+    /// Per control step, what the planner followed.
+    #[serde(default)]
+    pub steps: Vec<StepRecord>,
     /// The task's success checks at the end, if it has any.
     pub outcome: Option<Outcome>,
 }
@@ -36,6 +55,14 @@ impl EpisodeRecord {
             .copied()
             .fold(f64::INFINITY, f64::min)
     }
+
+    /// The time spent generating subgoal chains, seconds.
+    pub fn generation_seconds(&self) -> f64 {
+        self.steps
+            .iter()
+            .filter_map(|s| s.generation.as_ref().map(|g| g.seconds))
+            .sum()
+    }
 }
 
 /// Runs `planner` on `episode` for the task's episode limit (or `steps` if given).
@@ -46,32 +73,36 @@ pub fn run_episode(
     steps: Option<usize>,
 ) -> Result<EpisodeRecord> {
     let name = planner.name().to_string();
-    let planner_error = |step, message| TaskError::Planner {
+    let planner_error = |step, source| TaskError::Planner {
         planner: name.clone(),
         step,
-        message,
+        source,
     };
     let mut sim = Simulator::new(task.model())?;
     sim.restore(&episode.start)?;
-    planner
-        .reset(&episode.goal, &episode.scene, episode.seed)
-        .map_err(|m| planner_error(0, m))?;
-    let observation = sim.observe();
+    planner.reset(episode).map_err(|e| planner_error(0, e))?;
+    let mut observation = sim.observe();
     let mut record = EpisodeRecord {
         name: episode.name.clone(),
         distances_cm: vec![distance_cm(&observation.stacked_keypoints(), &episode.goal)],
         gripper: vec![observation.gripper],
+        start_keypoints: observation.stacked_keypoints(),
         final_keypoints: Vec::new(),
         goal: episode.goal.clone(),
         planning_time: Duration::ZERO,
+        steps: Vec::new(),
         outcome: None,
     };
-    let mut observation = observation;
     for step in 0..steps.unwrap_or(task.episode_limit()) {
         let plan = planner
             .plan(&observation, &sim.state(), step)
-            .map_err(|m| planner_error(step, m))?;
+            .map_err(|e| planner_error(step, e))?;
         record.planning_time += plan.elapsed;
+        record.steps.push(StepRecord {
+            subgoals: plan.subgoals,
+            generation: plan.generation,
+            seconds: plan.elapsed.as_secs_f64(),
+        });
         sim.step(plan.command)?;
         observation = sim.observe();
         record

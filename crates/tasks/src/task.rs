@@ -75,6 +75,10 @@ pub struct Episode {
     pub goal: Vec<f64>,
     /// The scene's solids, for the collision term.
     pub scene: Scene,
+    /// The object states (K × 3 values) the pair's goal script passes through, one per
+    /// control step from the start to the goal; empty when not known. Only the oracle rows
+    /// read it.
+    pub goal_path: Vec<Vec<f64>>,
 }
 
 /// A manipulation task.
@@ -92,6 +96,11 @@ pub trait Task: Send + Sync {
     fn max_obstacles(&self) -> usize {
         0
     }
+
+    /// Pairs of keypoints (indices) whose distance the object's own geometry fixes: for a
+    /// subgoal, how far these distances are from the model's is how unlike the object it is
+    /// ([`crate::metric::shape_error`]).
+    fn rigid_pairs(&self) -> Vec<(usize, usize)>;
 
     /// The box in which the random policy samples gripper targets.
     fn workspace(&self) -> Aabb;
@@ -130,16 +139,27 @@ pub trait Task: Send + Sync {
     /// holds).
     fn generate_pairs(&self) -> Result<Vec<TestPair>>;
 
-    /// The episode of a test pair: its start script played from the initial state.
+    /// The episode of a test pair: its start script played from the initial state, then its
+    /// goal script from there to record the goal path.
     fn episode(&self, pair: &TestPair) -> Result<Episode> {
         let mut sim = self.start(pair.seed)?;
         pair.start.play(&pair.name, &mut sim, usize::MAX)?;
+        let (start, scene) = (sim.state(), sim.scene()?);
+        let mut goal_path = vec![sim.observe().stacked_keypoints()];
+        let controls = pair
+            .goal_script
+            .controls(sim.observe().gripper, self.model().control().max_delta);
+        for u in controls {
+            sim.step(u)?;
+            goal_path.push(sim.observe().stacked_keypoints());
+        }
         Ok(Episode {
             name: pair.name.clone(),
             seed: pair.seed,
-            start: sim.state(),
+            start,
             goal: pair.goal.clone(),
-            scene: sim.scene()?,
+            scene,
+            goal_path,
         })
     }
 

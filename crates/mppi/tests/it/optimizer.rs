@@ -216,3 +216,35 @@ fn evaluation_errors_and_bad_nominals_are_reported() {
         })
     ));
 }
+
+#[test]
+fn the_control_cost_adds_lambda_u_sigma_inverse_epsilon_to_each_sample() {
+    let plan: Vec<f64> = (0..16).map(|j| 0.01 * (j as f64 - 7.0)).collect();
+    let run = |control_cost: bool| {
+        let cfg = MppiConfig {
+            first_iterations: 1,
+            control_cost,
+            ..config()
+        };
+        let mut mppi = Mppi::new(cfg).unwrap();
+        mppi.set_nominal(&plan).unwrap();
+        mppi.command(&[0.0, 0.0], &mut integrator()).unwrap();
+        (mppi.costs().to_vec(), mppi.samples().as_slice().to_vec())
+    };
+    let ((plain, samples), (with, same_samples)) = (run(false), run(true));
+    assert_eq!(samples, same_samples);
+    let c = config();
+    for k in 0..c.num_samples {
+        let sample = &samples[k * 16..(k + 1) * 16];
+        let term: f64 = (0..16)
+            .map(|j| plan[j] * (sample[j] - plan[j]) / c.noise_sigma[j % 2])
+            .sum();
+        let expected = plain[k] + c.temperature * term;
+        assert!(
+            (with[k] - expected).abs() < 1e-9,
+            "{k}: {} vs {expected}",
+            with[k]
+        );
+    }
+    assert!(plain.iter().zip(&with).any(|(a, b)| a != b));
+}

@@ -3,8 +3,9 @@
 use std::time::Duration;
 
 use subdiff_dynamics::{Observation, PhysicsState};
-use subdiff_sdf::Scene;
-use subdiff_tasks::{PlanStep, Planner, RopeTask, Task, TestSet, run_episode};
+use subdiff_tasks::{
+    Episode, PlanStep, Planner, PlannerError, RopeTask, Task, TestSet, run_episode,
+};
 
 /// Replays a fixed list of controls, then holds still.
 struct Replay {
@@ -17,17 +18,23 @@ impl Planner for Replay {
         "replay"
     }
 
-    fn reset(&mut self, goal: &[f64], _: &Scene, _: u64) -> Result<(), String> {
-        assert_eq!(goal.len(), 30);
+    fn reset(&mut self, episode: &Episode) -> Result<(), PlannerError> {
+        assert_eq!(episode.goal.len(), 30);
         self.resets += 1;
         Ok(())
     }
 
-    fn plan(&mut self, _: &Observation, _: &PhysicsState, step: usize) -> Result<PlanStep, String> {
+    fn plan(
+        &mut self,
+        _: &Observation,
+        _: &PhysicsState,
+        step: usize,
+    ) -> Result<PlanStep, PlannerError> {
         let command = self.controls.get(step).copied().unwrap_or([0.0; 3]);
         Ok(PlanStep {
             command,
-            subgoals: None,
+            subgoals: 0,
+            generation: None,
             elapsed: Duration::from_millis(1),
         })
     }
@@ -42,6 +49,7 @@ fn the_runner_records_the_metric_at_every_step() {
     let mut sim = subdiff_dynamics::Simulator::new(task.model()).unwrap();
     sim.restore(&episode.start).unwrap();
     let controls = pair.goal_script.controls(sim.observe().gripper, 0.02);
+    let controls_len = controls.len();
     let mut planner = Replay {
         controls,
         resets: 0,
@@ -57,6 +65,12 @@ fn the_runner_records_the_metric_at_every_step() {
         record.min_distance_cm()
     );
     assert_eq!(record.planning_time, Duration::from_millis(120));
+    assert_eq!(record.steps.len(), 120);
+    assert_eq!(record.start_keypoints.len(), 30);
+    // The episode's goal path is the goal script's: it ends at the goal.
+    let last = episode.goal_path.last().unwrap();
+    assert!(subdiff_tasks::metric::distance_cm(last, &episode.goal) < 0.01);
+    assert_eq!(episode.goal_path.len(), controls_len + 1);
 }
 
 #[test]
@@ -66,7 +80,7 @@ fn a_failing_planner_is_an_error_naming_it_and_the_step() {
         fn name(&self) -> &str {
             "broken"
         }
-        fn reset(&mut self, _: &[f64], _: &Scene, _: u64) -> Result<(), String> {
+        fn reset(&mut self, _: &Episode) -> Result<(), PlannerError> {
             Ok(())
         }
         fn plan(
@@ -74,13 +88,14 @@ fn a_failing_planner_is_an_error_naming_it_and_the_step() {
             _: &Observation,
             _: &PhysicsState,
             step: usize,
-        ) -> Result<PlanStep, String> {
+        ) -> Result<PlanStep, PlannerError> {
             if step == 3 {
                 Err("out of ideas".into())
             } else {
                 Ok(PlanStep {
                     command: [0.0; 3],
-                    subgoals: None,
+                    subgoals: 0,
+                    generation: None,
                     elapsed: Duration::ZERO,
                 })
             }
@@ -94,6 +109,7 @@ fn a_failing_planner_is_an_error_naming_it_and_the_step() {
         start,
         goal: vec![0.0; 30],
         scene,
+        goal_path: Vec::new(),
     };
     let err = run_episode(&task, &mut Broken, &episode, Some(10)).unwrap_err();
     assert_eq!(err.to_string(), "planner broken at step 3: out of ideas");

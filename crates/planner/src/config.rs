@@ -1,0 +1,75 @@
+//! `PlannerConfig`: every setting of the planners and every switch the ablations need, one
+//! TOML file (`deny_unknown_fields`; a missing field takes its default, the paper's value
+//! where the paper states one).
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use subdiff_mppi::{GoalSetConfig, MppiConfig, ReachRule};
+
+use crate::error::{Error, Result};
+use crate::generator::GeneratorConfig;
+
+/// The planners' settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// MPPI (the paper's K = 80, H = 10, …). Its horizon H is also the reachability threshold
+    /// of the level loop: d̂ < H means reachable.
+    pub mppi: MppiConfig,
+    /// The goal-set cost (the paper's λ_remote, γ, λ_col, λ_smooth).
+    pub goal_set: GoalSetConfig,
+    /// When the tracker counts a subgoal as reached.
+    pub reach: ReachRule,
+    /// The level loop: redistribution, resolution, chains per level, the sampler.
+    pub generator: GeneratorConfig,
+    /// Control steps between regenerations of the chain (paper: 10).
+    pub regenerate_every: usize,
+    /// The oracle's most subgoals a chain (the finest level's 16 after o_cur).
+    pub oracle_subgoals: usize,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            mppi: MppiConfig::default(),
+            goal_set: GoalSetConfig::default(),
+            reach: ReachRule::default(),
+            generator: GeneratorConfig::default(),
+            regenerate_every: 10,
+            oracle_subgoals: 16,
+        }
+    }
+}
+
+impl PlannerConfig {
+    /// H, the horizon in control steps, as the reachability threshold.
+    pub fn horizon(&self) -> f64 {
+        self.mppi.horizon as f64
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        self.mppi.validate()?;
+        self.reach.validate()?;
+        self.generator.validate()?;
+        if self.regenerate_every == 0 || self.oracle_subgoals == 0 {
+            return Err(Error::Config(
+                "regenerate_every and oracle_subgoals must be at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Reads and checks a config file.
+    pub fn read(path: &Path) -> Result<Self> {
+        let problem = |problem: String| Error::ConfigFile {
+            path: path.to_path_buf(),
+            problem,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| problem(e.to_string()))?;
+        let config: Self = toml::from_str(&text).map_err(|e| problem(e.to_string()))?;
+        config.validate().map_err(|e| problem(e.to_string()))?;
+        Ok(config)
+    }
+}

@@ -1,0 +1,217 @@
+//! `SubgoalGenerator`: the level loop of the Subgoal Diffuser (the paper's 4.1 and 4.2).
+//!
+//! From level 0 = [o_cur, o_G]: if d̂(o_cur, o_G) < H already, the chain is the goal alone.
+//! Otherwise, for each next level l of the hierarchy: d̂ between consecutive states of level
+//! l − 1 (one batched call), their positions redistributed by cumulative d̂
+//! ([`redistributed_positions`]; even without redistribution), level l sampled with o_cur and
+//! o_G held fixed (`chains` samples, one kept by [`Selection`]), and the loop stops as
+//! [`Resolution`] says: by default at the first level whose largest d̂ is below H. H is the
+//! MPPI horizon, passed in from one place.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+use subdiff_diffusion::{LevelQuery, even_positions};
+
+use crate::error::{Error, Result};
+use crate::level_sampler::LevelSampler;
+use crate::reach::{Reachability, largest, segment_distances};
+use crate::redistribution::redistributed_positions;
+use crate::resolution::Resolution;
+
+/// How one of several sampled chains of a level is kept.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Selection {
+    /// The first sampled.
+    First,
+    /// The one whose largest d̂ is smallest (every step easiest to follow).
+    ShortestSegment,
+    /// The one whose total d̂ is smallest (the quickest way to the goal).
+    ShortestTotal,
+}
+
+/// The level loop's switches (the ablations' too); the defaults are the paper's method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GeneratorConfig {
+    /// Redistribute the previous level by cumulative d̂ before refining it (off: the "w/o
+    /// subgoal redistribution" ablation, even positions).
+    pub redistribution: bool,
+    /// Where the level loop stops (adaptive: the paper's method).
+    pub resolution: Resolution,
+    /// Chains sampled per level (a batch); more lets [`Selection`] choose among them.
+    pub chains: usize,
+    /// Which of the chains is kept.
+    pub selection: Selection,
+    /// DDIM steps per level; 0 for ancestral DDPM over the schedule's every step.
+    pub ddim_steps: usize,
+}
+
+impl Default for GeneratorConfig {
+    fn default() -> Self {
+        Self {
+            redistribution: true,
+            resolution: Resolution::Adaptive,
+            chains: 1,
+            selection: Selection::ShortestSegment,
+            ddim_steps: 10,
+        }
+    }
+}
+
+impl GeneratorConfig {
+    /// Checks the fields.
+    pub fn validate(&self) -> Result<()> {
+        if self.chains == 0 {
+            return Err(Error::Config("generator.chains must be at least 1".into()));
+        }
+        if self.resolution == Resolution::Fixed(0) {
+            return Err(Error::Config(
+                "generator.resolution: a fixed level must be at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A generated chain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Generated {
+    /// The chain, o_cur first and o_G last (the goal alone after o_cur at level 0).
+    pub chain: Vec<Vec<f32>>,
+    /// The level it comes from (0: o_G was within reach).
+    pub level: usize,
+    /// d̂ between its consecutive states, control steps.
+    pub segments: Vec<f64>,
+}
+
+impl Generated {
+    /// The largest d̂ between consecutive states.
+    pub fn largest_distance(&self) -> f64 {
+        largest(&self.segments)
+    }
+}
+
+/// The level loop over a level sampler and a reachability estimate.
+pub struct SubgoalGenerator {
+    sampler: Box<dyn LevelSampler>,
+    reach: Arc<dyn Reachability>,
+    config: GeneratorConfig,
+    horizon: f64,
+}
+
+impl SubgoalGenerator {
+    /// The loop over `sampler`'s hierarchy, stopping by d̂ < `horizon` (H, control steps).
+    pub fn new(
+        sampler: Box<dyn LevelSampler>,
+        reach: Arc<dyn Reachability>,
+        config: GeneratorConfig,
+        horizon: f64,
+    ) -> Result<Self> {
+        config.validate()?;
+        if !(horizon.is_finite() && horizon > 0.0) {
+            return Err(Error::Config(format!("H must be positive, got {horizon}")));
+        }
+        Ok(Self {
+            sampler,
+            reach,
+            config,
+            horizon,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &GeneratorConfig {
+        &self.config
+    }
+
+    /// A chain from `o_cur` to `o_goal` (D values each, metres); `scene` the scene feature
+    /// when the diffuser takes one; `seed` seeds every level's sampling.
+    pub fn generate(
+        &self,
+        o_cur: &[f32],
+        o_goal: &[f32],
+        scene: Option<&[f32]>,
+        seed: u64,
+    ) -> Result<Generated> {
+        let mut chain = vec![o_cur.to_vec(), o_goal.to_vec()];
+        let mut segments =
+            segment_distances(self.reach.as_ref(), std::slice::from_ref(&chain))?.remove(0);
+        let hierarchy = self.sampler.hierarchy();
+        let finest = hierarchy.len().saturating_sub(1);
+        if self
+            .config
+            .resolution
+            .stops(0, largest(&segments), self.horizon, finest)
+        {
+            return Ok(Generated {
+                chain,
+                level: 0,
+                segments,
+            });
+        }
+        let mut level = 0;
+        for (l, &length) in hierarchy.iter().enumerate().skip(1) {
+            level = l;
+            let positions = if self.config.redistribution {
+                redistributed_positions(&segments)
+            } else {
+                even_positions(chain.len())
+            };
+            let query = LevelQuery {
+                o_cur,
+                o_goal,
+                previous: &chain,
+                positions: &positions,
+                length,
+                scene,
+            };
+            // A stream of its own per level (a golden-ratio stride keeps them apart).
+            let level_seed = seed ^ (level as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            let candidates = self
+                .sampler
+                .sample_level(&query, self.config.chains, level_seed)?;
+            if candidates
+                .iter()
+                .flatten()
+                .flatten()
+                .any(|x| !x.is_finite())
+            {
+                return Err(Error::NonFinite { level });
+            }
+            let distances = segment_distances(self.reach.as_ref(), &candidates)?;
+            let kept = self.select(&distances);
+            chain = candidates.into_iter().nth(kept).expect("selected of them");
+            segments = distances.into_iter().nth(kept).expect("one per chain");
+            if self
+                .config
+                .resolution
+                .stops(level, largest(&segments), self.horizon, finest)
+            {
+                break;
+            }
+        }
+        Ok(Generated {
+            chain,
+            level,
+            segments,
+        })
+    }
+
+    /// The index of the chain kept among candidates with these segment d̂.
+    fn select(&self, distances: &[Vec<f64>]) -> usize {
+        let score = |segments: &Vec<f64>| match self.config.selection {
+            Selection::First => 0.0,
+            Selection::ShortestSegment => largest(segments),
+            Selection::ShortestTotal => segments.iter().sum(),
+        };
+        (0..distances.len()).fold(0, |best, i| {
+            if score(&distances[i]) < score(&distances[best]) {
+                i
+            } else {
+                best
+            }
+        })
+    }
+}

@@ -1,0 +1,198 @@
+//! `Method`: the planners by name, and the one factory that builds them from a
+//! [`PlannerConfig`] and the trained [`Models`].
+
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+use std::sync::Arc;
+
+use candle_core::Device;
+use subdiff_diffusion::{Sampler, SubgoalDiffuser};
+use subdiff_dynamics::Model;
+use subdiff_reachability::ReachabilityModel;
+use subdiff_tasks::Planner;
+
+use crate::config::PlannerConfig;
+use crate::error::{Error, Result};
+use crate::generator::SubgoalGenerator;
+use crate::level_sampler::{DiffuserSampler, LevelSampler, StraightLine};
+use crate::mppi_planner::MppiPlanner;
+use crate::source::{GeneratorSource, Oracle, SubgoalSource};
+use crate::subgoal_planner::SubgoalPlanner;
+use crate::tracker::ChainTracker;
+
+/// A planning method of the evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// MPPI alone towards the goal (the paper's baseline).
+    Mppi,
+    /// The Subgoal Diffuser: the level loop over the trained diffuser, tracked by MPPI.
+    SubgoalDiffuser,
+    /// The same loop and tracker with straight-line chains (a control row).
+    StraightLine,
+    /// The same tracker with the pair's own goal-script states (a control row).
+    Oracle,
+}
+
+impl Method {
+    /// Every method, in report order.
+    pub const ALL: [Method; 4] = [
+        Method::SubgoalDiffuser,
+        Method::Mppi,
+        Method::StraightLine,
+        Method::Oracle,
+    ];
+
+    /// Its name in reports and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Mppi => "mppi",
+            Method::SubgoalDiffuser => "subgoal-diffuser",
+            Method::StraightLine => "straight-line",
+            Method::Oracle => "oracle",
+        }
+    }
+
+    /// Whether it needs the trained diffuser, and the reachability model.
+    pub fn needs(self) -> (bool, bool) {
+        match self {
+            Method::SubgoalDiffuser => (true, true),
+            Method::StraightLine => (false, true),
+            Method::Mppi | Method::Oracle => (false, false),
+        }
+    }
+
+    /// The planner for `model`, on `threads` rollout workers (0: one per core).
+    pub fn planner(
+        self,
+        model: &Model,
+        config: &PlannerConfig,
+        models: &Models,
+        threads: usize,
+    ) -> Result<Box<dyn Planner>> {
+        config.validate()?;
+        if self == Method::Mppi {
+            let planner =
+                MppiPlanner::new(model, config.mppi.clone(), config.goal_set.clone(), threads)?;
+            return Ok(Box::new(planner));
+        }
+        let tracker = ChainTracker::new(
+            model,
+            config.mppi.clone(),
+            config.goal_set.clone(),
+            config.reach.clone(),
+            threads,
+        )?;
+        let state_dim = model.num_keypoints() * 3;
+        let source: Box<dyn SubgoalSource> = match self {
+            Method::Oracle => Box::new(Oracle::new(config.oracle_subgoals)),
+            _ => {
+                let reach = models.reachability(state_dim)?;
+                let diffuser = models.diffuser(state_dim);
+                let sampler: Box<dyn LevelSampler> = match self {
+                    Method::SubgoalDiffuser => {
+                        let sampler = match config.generator.ddim_steps {
+                            0 => Sampler::Ddpm,
+                            n => Sampler::Ddim(n),
+                        };
+                        Box::new(DiffuserSampler::new(diffuser?, sampler))
+                    }
+                    // The straight line over the diffuser's hierarchy, or the paper's.
+                    _ => Box::new(StraightLine::new(diffuser.map_or_else(
+                        |_| vec![2, 3, 5, 7, 9, 17],
+                        |d| d.config().hierarchy.clone(),
+                    ))),
+                };
+                let generator = SubgoalGenerator::new(
+                    sampler,
+                    reach,
+                    config.generator.clone(),
+                    config.horizon(),
+                )?;
+                Box::new(GeneratorSource::new(generator))
+            }
+        };
+        Ok(Box::new(SubgoalPlanner::new(
+            self.name(),
+            source,
+            tracker,
+            config.regenerate_every,
+        )))
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Method {
+    type Err = Error;
+
+    fn from_str(name: &str) -> Result<Self> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
+            .ok_or_else(|| {
+                let known: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+                Error::Config(format!(
+                    "unknown method `{name}` (known: {})",
+                    known.join(", ")
+                ))
+            })
+    }
+}
+
+/// The trained models a method may need.
+#[derive(Clone, Default)]
+pub struct Models {
+    /// The subgoal diffuser.
+    pub diffuser: Option<Arc<SubgoalDiffuser>>,
+    /// The reachability model.
+    pub reachability: Option<Arc<ReachabilityModel>>,
+}
+
+impl Models {
+    /// The models in `dir` (a training run or a shipped export: `dir/diffuser` and
+    /// `dir/reachability`), loading only those `method` needs.
+    pub fn load(dir: &Path, method: Method) -> Result<Self> {
+        let (diffuser, reachability) = method.needs();
+        let device = Device::Cpu;
+        Ok(Self {
+            diffuser: diffuser
+                .then(|| SubgoalDiffuser::load(&dir.join("diffuser"), &device).map(Arc::new))
+                .transpose()?,
+            reachability: reachability
+                .then(|| ReachabilityModel::load(&dir.join("reachability"), &device).map(Arc::new))
+                .transpose()?,
+        })
+    }
+
+    fn diffuser(&self, state_dim: usize) -> Result<Arc<SubgoalDiffuser>> {
+        let model = self
+            .diffuser
+            .clone()
+            .ok_or_else(|| Error::Models("this method needs a trained subgoal diffuser".into()))?;
+        let d = model.config().unet.state_dim;
+        if d != state_dim {
+            return Err(Error::Models(format!(
+                "the diffuser takes states of {d} values, the task's have {state_dim}"
+            )));
+        }
+        Ok(model)
+    }
+
+    fn reachability(&self, state_dim: usize) -> Result<Arc<ReachabilityModel>> {
+        let model = self.reachability.clone().ok_or_else(|| {
+            Error::Models("this method needs a trained reachability model".into())
+        })?;
+        if model.state_dim() != state_dim {
+            return Err(Error::Models(format!(
+                "the reachability model takes states of {} values, the task's have {state_dim}",
+                model.state_dim()
+            )));
+        }
+        Ok(model)
+    }
+}

@@ -1,0 +1,132 @@
+//! Where a subgoal planner's chains come from: the [`SubgoalGenerator`] (the Subgoal Diffuser,
+//! or the straight line through the same level loop) or the [`Oracle`] (the states the pair's
+//! own goal script passed through).
+
+use std::time::Instant;
+
+use subdiff_diffusion::even_indices;
+use subdiff_mppi::stacked_distance;
+use subdiff_tasks::{Episode, Generation};
+
+use crate::error::{Error, Result};
+use crate::generator::SubgoalGenerator;
+
+/// Makes a subgoal chain from the observed state.
+pub trait SubgoalSource {
+    /// Prepares an episode.
+    fn reset(&mut self, episode: &Episode) -> Result<()>;
+
+    /// A chain from `observed` (K × 3 values) to the episode's goal: o_cur excluded, the goal
+    /// last; `seed` seeds any sampling.
+    fn generate(&mut self, observed: &[f64], seed: u64) -> Result<Generation>;
+}
+
+/// The level loop towards the episode's goal.
+pub struct GeneratorSource {
+    generator: SubgoalGenerator,
+    goal: Vec<f64>,
+}
+
+impl GeneratorSource {
+    /// Chains from `generator`.
+    pub fn new(generator: SubgoalGenerator) -> Self {
+        Self {
+            generator,
+            goal: Vec::new(),
+        }
+    }
+}
+
+impl SubgoalSource for GeneratorSource {
+    fn reset(&mut self, episode: &Episode) -> Result<()> {
+        self.goal = episode.goal.clone();
+        Ok(())
+    }
+
+    fn generate(&mut self, observed: &[f64], seed: u64) -> Result<Generation> {
+        let began = Instant::now();
+        let generated =
+            self.generator
+                .generate(&to_f32(observed), &to_f32(&self.goal), None, seed)?;
+        let mut chain: Vec<Vec<f64>> = generated.chain[1..]
+            .iter()
+            .map(|s| s.iter().map(|&v| f64::from(v)).collect())
+            .collect();
+        // The goal exactly, not its round trip through f32.
+        *chain.last_mut().expect("the goal") = self.goal.clone();
+        Ok(Generation {
+            max_distance: generated.largest_distance(),
+            level: generated.level,
+            chain,
+            seconds: began.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+/// The oracle: the states the pair's goal script passed through, from the one nearest the
+/// observed state onward, thinned to at most `subgoals` evenly spaced ones (the goal last).
+pub struct Oracle {
+    subgoals: usize,
+    path: Vec<Vec<f64>>,
+    goal: Vec<f64>,
+}
+
+impl Oracle {
+    /// An oracle of at most `subgoals` subgoals a chain.
+    pub fn new(subgoals: usize) -> Self {
+        Self {
+            subgoals: subgoals.max(1),
+            path: Vec::new(),
+            goal: Vec::new(),
+        }
+    }
+}
+
+impl SubgoalSource for Oracle {
+    fn reset(&mut self, episode: &Episode) -> Result<()> {
+        if episode.goal_path.is_empty() {
+            return Err(Error::Models(format!(
+                "the oracle needs the goal path of `{}`, which the episode does not hold",
+                episode.name
+            )));
+        }
+        self.path = episode.goal_path.clone();
+        self.goal = episode.goal.clone();
+        Ok(())
+    }
+
+    fn generate(&mut self, observed: &[f64], _seed: u64) -> Result<Generation> {
+        let began = Instant::now();
+        let distance = |i: usize| stacked_distance(observed, &self.path[i]);
+        let nearest = (0..self.path.len()).fold(0, |best, i| {
+            if distance(i) < distance(best) {
+                i
+            } else {
+                best
+            }
+        });
+        let last = self.path.len() - 1;
+        let count = (last - nearest).min(self.subgoals);
+        let mut chain: Vec<Vec<f64>> = if count == 0 {
+            Vec::new()
+        } else {
+            // count + 1 indices from the nearest (left out: it is where we are) to the end.
+            even_indices(nearest, last, count + 1)[1..]
+                .iter()
+                .map(|&i| self.path[i].clone())
+                .collect()
+        };
+        chain.pop();
+        chain.push(self.goal.clone());
+        Ok(Generation {
+            max_distance: f64::NAN,
+            level: 0,
+            chain,
+            seconds: began.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+fn to_f32(state: &[f64]) -> Vec<f32> {
+    state.iter().map(|&v| v as f32).collect()
+}

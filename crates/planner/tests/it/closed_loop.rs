@@ -1,0 +1,187 @@
+//! The MPC loop on the rope in MuJoCo, briefly and with a small MPPI: chains regenerate on
+//! schedule and end at the goal; the factory builds the same MPPI alone; the oracle follows
+//! the goal script's states.
+
+use std::sync::Arc;
+
+use crate::Proportional;
+
+use subdiff_mppi::{GoalSetConfig, MppiConfig, ReachRule, stacked_distance};
+use subdiff_planner::{
+    ChainTracker, GeneratorConfig, GeneratorSource, Method, Models, MppiPlanner, PlannerConfig,
+    StraightLine, SubgoalGenerator, SubgoalPlanner,
+};
+use subdiff_tasks::{Episode, EpisodeRecord, RopeTask, Task, TestSet, run_episode};
+
+fn small_mppi() -> MppiConfig {
+    MppiConfig {
+        num_samples: 24,
+        horizon: 6,
+        ..MppiConfig::default()
+    }
+}
+
+fn episode(task: &RopeTask, seed: u64) -> Episode {
+    let set = TestSet::read(task.test_set_path(), "rope", 30).unwrap();
+    let mut episode = task.episode(&set.pairs[4]).unwrap();
+    episode.seed = seed;
+    episode
+}
+
+fn straight_line_planner(task: &RopeTask) -> SubgoalPlanner {
+    let generator = SubgoalGenerator::new(
+        Box::new(StraightLine::new(vec![2, 3, 5, 9])),
+        Arc::new(Proportional(40.0)),
+        GeneratorConfig::default(),
+        6.0,
+    )
+    .unwrap();
+    let tracker = ChainTracker::new(
+        task.model(),
+        small_mppi(),
+        GoalSetConfig::default(),
+        ReachRule::default(),
+        2,
+    )
+    .unwrap();
+    SubgoalPlanner::new(
+        "straight-line",
+        Box::new(GeneratorSource::new(generator)),
+        tracker,
+        10,
+    )
+}
+
+fn regenerations(record: &EpisodeRecord) -> Vec<usize> {
+    record
+        .steps
+        .iter()
+        .enumerate()
+        .filter_map(|(t, s)| s.generation.as_ref().map(|_| t))
+        .collect()
+}
+
+#[test]
+fn straight_line_chains_regenerate_every_ten_steps_and_end_at_the_goal() {
+    let task = RopeTask::new().unwrap();
+    let episode = episode(&task, 5);
+    let run = || {
+        let mut planner = straight_line_planner(&task);
+        run_episode(&task, &mut planner, &episode, Some(25)).unwrap()
+    };
+    let record = run();
+    assert_eq!(regenerations(&record), [0, 10, 20]);
+    for step in &record.steps {
+        assert!(step.subgoals >= 1);
+        if let Some(g) = &step.generation {
+            assert_eq!(g.chain.last().unwrap(), &episode.goal);
+            // The adaptive loop refines until 40 d̂ a metre is below H = 6, or level 3.
+            assert!(g.level >= 1 && g.level <= 3, "level {}", g.level);
+            assert_eq!(g.chain.len(), [2, 3, 5, 9][g.level] - 1);
+            assert!(step.subgoals <= g.chain.len());
+        }
+    }
+    // Subgoals leave the chain only as they are reached, between regenerations.
+    for w in record.steps.windows(2) {
+        if w[1].generation.is_none() {
+            assert!(w[1].subgoals <= w[0].subgoals);
+        }
+    }
+    assert!(record.distances_cm[25] < record.distances_cm[0]);
+    assert_eq!(record.distances_cm, run().distances_cm);
+}
+
+#[test]
+fn the_oracle_follows_the_goal_scripts_states() {
+    let task = RopeTask::new().unwrap();
+    let episode = episode(&task, 1);
+    let config = PlannerConfig {
+        mppi: small_mppi(),
+        oracle_subgoals: 6,
+        ..PlannerConfig::default()
+    };
+    let mut planner = Method::Oracle
+        .planner(task.model(), &config, &Models::default(), 2)
+        .unwrap();
+    assert_eq!(planner.name(), "oracle");
+    let record = run_episode(&task, planner.as_mut(), &episode, Some(12)).unwrap();
+    assert_eq!(regenerations(&record), [0, 10]);
+    let first = record.steps[0].generation.as_ref().unwrap();
+    assert_eq!(first.chain.len(), 6);
+    assert_eq!(first.chain.last().unwrap(), &episode.goal);
+    // Every subgoal but the goal is a state of the goal path, in its order.
+    let index = |s: &Vec<f64>| {
+        episode
+            .goal_path
+            .iter()
+            .position(|p| stacked_distance(p, s) == 0.0)
+            .unwrap()
+    };
+    let indices: Vec<usize> = first.chain[..5].iter().map(index).collect();
+    assert!(indices.windows(2).all(|w| w[0] < w[1]), "{indices:?}");
+    assert!(indices[0] > 0);
+    // Without a goal path, the oracle says so.
+    let mut blind = Method::Oracle
+        .planner(task.model(), &config, &Models::default(), 2)
+        .unwrap();
+    let no_path = Episode {
+        goal_path: Vec::new(),
+        ..episode
+    };
+    let err = run_episode(&task, blind.as_mut(), &no_path, Some(2)).unwrap_err();
+    assert!(err.to_string().contains("goal path"), "{err}");
+}
+
+#[test]
+fn the_factory_builds_mppi_alone_as_the_planner_itself() {
+    let task = RopeTask::new().unwrap();
+    let episode = episode(&task, 3);
+    let config = PlannerConfig {
+        mppi: small_mppi(),
+        ..PlannerConfig::default()
+    };
+    let mut built = Method::Mppi
+        .planner(task.model(), &config, &Models::default(), 2)
+        .unwrap();
+    let mut direct =
+        MppiPlanner::new(task.model(), small_mppi(), GoalSetConfig::default(), 1).unwrap();
+    let a = run_episode(&task, built.as_mut(), &episode, Some(6)).unwrap();
+    let b = run_episode(&task, &mut direct, &episode, Some(6)).unwrap();
+    assert_eq!(a.distances_cm, b.distances_cm);
+    assert!(
+        a.steps
+            .iter()
+            .all(|s| s.subgoals == 1 && s.generation.is_none())
+    );
+}
+
+#[test]
+fn methods_parse_by_name_and_say_what_they_miss() {
+    for method in Method::ALL {
+        assert_eq!(method.name().parse::<Method>().unwrap(), method);
+    }
+    let err = "diffuser".parse::<Method>().unwrap_err();
+    assert!(err.to_string().contains("subgoal-diffuser"), "{err}");
+    let task = RopeTask::new().unwrap();
+    for method in [Method::SubgoalDiffuser, Method::StraightLine] {
+        let err = method
+            .planner(
+                task.model(),
+                &PlannerConfig::default(),
+                &Models::default(),
+                1,
+            )
+            .err()
+            .unwrap();
+        assert!(err.to_string().contains("needs a trained"), "{err}");
+    }
+    let bad = PlannerConfig {
+        regenerate_every: 0,
+        ..PlannerConfig::default()
+    };
+    assert!(
+        Method::Mppi
+            .planner(task.model(), &bad, &Models::default(), 1)
+            .is_err()
+    );
+}

@@ -1,0 +1,191 @@
+//! The level loop with a reachability model and level samplers made for the test: d̂ is
+//! proportional to the stacked distance (100 steps a metre), and the samplers interpolate.
+
+use std::sync::Arc;
+
+use crate::Proportional;
+
+use subdiff_diffusion::{LevelQuery, even_positions, interpolation_matrix};
+use subdiff_planner::{
+    GeneratorConfig, LevelSampler, Resolution, Selection, StraightLine, SubgoalGenerator,
+};
+
+/// Level 1 puts its middle state a fifth of the way; every later level interpolates the
+/// previous one, placed at its positions, at the new level's even positions (what f_φ's
+/// latent interpolation does, in state space).
+struct Warped;
+
+impl LevelSampler for Warped {
+    fn hierarchy(&self) -> &[usize] {
+        &[2, 3, 5, 9]
+    }
+
+    fn sample_level(
+        &self,
+        query: &LevelQuery,
+        samples: usize,
+        _seed: u64,
+    ) -> subdiff_planner::Result<Vec<Vec<Vec<f32>>>> {
+        let chain: Vec<Vec<f32>> = if query.length == 3 {
+            let fifth = query
+                .o_cur
+                .iter()
+                .zip(query.o_goal)
+                .map(|(a, b)| a + 0.2 * (b - a))
+                .collect();
+            vec![query.o_cur.to_vec(), fifth, query.o_goal.to_vec()]
+        } else {
+            let m_prev = query.previous.len();
+            let r = interpolation_matrix(query.positions, &even_positions(query.length));
+            (0..query.length)
+                .map(|i| {
+                    (0..query.o_cur.len())
+                        .map(|c| {
+                            (0..m_prev)
+                                .map(|j| r[i * m_prev + j] * query.previous[j][c])
+                                .sum()
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        Ok(vec![chain; samples])
+    }
+}
+
+fn generator(sampler: Box<dyn LevelSampler>, config: GeneratorConfig) -> SubgoalGenerator {
+    SubgoalGenerator::new(sampler, Arc::new(Proportional(100.0)), config, 10.0).unwrap()
+}
+
+#[test]
+fn redistribution_puts_more_subgoals_in_the_long_segment() {
+    let fixed = |redistribution| GeneratorConfig {
+        redistribution,
+        resolution: Resolution::Fixed(2),
+        ..GeneratorConfig::default()
+    };
+    // From 0 to 1 m (d̂ 100): level 1 is [0, 0.2, 1], its long segment 0.2 → 1.
+    let inside_long = |redistribution| {
+        let g = generator(Box::new(Warped), fixed(redistribution))
+            .generate(&[0.0], &[1.0], None, 0)
+            .unwrap();
+        assert_eq!((g.level, g.chain.len()), (2, 5));
+        g.chain[1..4].iter().filter(|s| s[0] > 0.2 + 1e-6).count()
+    };
+    let (with, without) = (inside_long(true), inside_long(false));
+    assert_eq!((with, without), (3, 1), "inner subgoals beyond 0.2 m");
+}
+
+#[test]
+fn the_loop_stops_at_the_first_level_whose_largest_distance_is_below_h() {
+    let g = generator(
+        Box::new(StraightLine::new(vec![2, 3, 5, 9, 17])),
+        GeneratorConfig::default(),
+    );
+    // 0.3 m: d̂ 30, then 15 (3 states), then 7.5 (5 states) < H = 10.
+    let generated = g.generate(&[0.0, 0.0], &[0.3, 0.0], None, 0).unwrap();
+    assert_eq!((generated.level, generated.chain.len()), (2, 5));
+    assert!(generated.largest_distance() < 10.0);
+    assert_eq!(generated.segments.len(), 4);
+    // Far away: the finest level, even if some segment is still too long.
+    let far = g.generate(&[0.0, 0.0], &[3.0, 0.0], None, 0).unwrap();
+    assert_eq!((far.level, far.chain.len()), (4, 17));
+    assert!(far.largest_distance() > 10.0);
+}
+
+#[test]
+fn a_goal_within_reach_is_the_whole_chain() {
+    let g = generator(
+        Box::new(StraightLine::new(vec![2, 3, 5])),
+        GeneratorConfig::default(),
+    );
+    let near = g.generate(&[0.0], &[0.05], None, 0).unwrap();
+    assert_eq!(near.level, 0);
+    assert_eq!(near.chain, vec![vec![0.0], vec![0.05]]);
+    // A fixed resolution refines anyway (the fixed-number-of-subgoals ablations).
+    let fixed = generator(
+        Box::new(StraightLine::new(vec![2, 3, 5])),
+        GeneratorConfig {
+            resolution: Resolution::Fixed(2),
+            ..GeneratorConfig::default()
+        },
+    );
+    assert_eq!(
+        fixed
+            .generate(&[0.0], &[0.05], None, 0)
+            .unwrap()
+            .chain
+            .len(),
+        5
+    );
+}
+
+/// Three candidates a level: a detour, the straight line, a longer detour.
+struct Candidates;
+
+impl LevelSampler for Candidates {
+    fn hierarchy(&self) -> &[usize] {
+        &[2, 3]
+    }
+
+    fn sample_level(
+        &self,
+        query: &LevelQuery,
+        _samples: usize,
+        _seed: u64,
+    ) -> subdiff_planner::Result<Vec<Vec<Vec<f32>>>> {
+        let (a, b) = (query.o_cur.to_vec(), query.o_goal.to_vec());
+        let mid = |y: f32| vec![0.5 * (a[0] + b[0]), y];
+        Ok([0.3, 0.0, 0.6]
+            .map(|y| vec![a.clone(), mid(y), b.clone()])
+            .to_vec())
+    }
+}
+
+#[test]
+fn selection_keeps_the_chain_it_says() {
+    let pick = |selection| {
+        let config = GeneratorConfig {
+            chains: 3,
+            selection,
+            ..GeneratorConfig::default()
+        };
+        generator(Box::new(Candidates), config)
+            .generate(&[0.0, 0.0], &[1.0, 0.0], None, 0)
+            .unwrap()
+            .chain[1][1]
+    };
+    assert_eq!(pick(Selection::First), 0.3);
+    assert_eq!(pick(Selection::ShortestSegment), 0.0);
+    assert_eq!(pick(Selection::ShortestTotal), 0.0);
+}
+
+#[test]
+fn bad_configs_are_refused() {
+    let refused = |config: GeneratorConfig| {
+        SubgoalGenerator::new(
+            Box::new(StraightLine::new(vec![2, 3])),
+            Arc::new(Proportional(100.0)),
+            config,
+            10.0,
+        )
+        .is_err()
+    };
+    assert!(refused(GeneratorConfig {
+        chains: 0,
+        ..GeneratorConfig::default()
+    }));
+    assert!(refused(GeneratorConfig {
+        resolution: Resolution::Fixed(0),
+        ..GeneratorConfig::default()
+    }));
+    assert!(
+        SubgoalGenerator::new(
+            Box::new(StraightLine::new(vec![2, 3])),
+            Arc::new(Proportional(100.0)),
+            GeneratorConfig::default(),
+            f64::NAN
+        )
+        .is_err()
+    );
+}
