@@ -6,6 +6,7 @@ mod curve;
 mod demo;
 mod episode_plot;
 mod eval;
+mod export;
 mod fonts;
 mod report;
 mod sample;
@@ -32,6 +33,8 @@ enum Command {
     Merge(collect::MergeArgs),
     /// Run MPPI alone on one rope test pair and plot what happened.
     Demo(demo::DemoArgs),
+    /// Export a training run's models for inference (what the planner loads).
+    Export(export::ExportArgs),
     /// Run a method on a task's test pairs and report the paper's metric.
     Eval(eval::EvalArgs),
     /// Sample subgoal chains for a task's test pairs from a trained diffuser.
@@ -50,6 +53,7 @@ fn main() {
         Command::Coverage(args) => collect::coverage_report(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),
+        Command::Export(args) => export::run(&args),
         Command::Testset(args) => testset::run(&args),
         Command::Sample(args) => sample::run(&args),
         Command::Train(args) => train::run(&args),

@@ -159,8 +159,39 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
         "{message}"
     );
 
-    // The Subgoal Diffuser in closed loop with these (toy) models, two seeds per pair: a
-    // chain at steps 0 and 10, each episode kept with its picture.
+    // The inference export: smaller than the run (no moments), with its provenance.
+    let export = path("export");
+    let run = subdiff(
+        &[
+            "export",
+            "--task",
+            "rope",
+            "--run",
+            &run_dir,
+            "--trained-with",
+            "subdiff train --config assets/configs/quick.toml",
+            "--config",
+            "assets/configs/quick.toml",
+            "--out",
+            &export,
+        ],
+        dir.path(),
+    );
+    assert!(run.status.success(), "{}", text(&run));
+    let size = |p: String| std::fs::metadata(p).unwrap().len();
+    for stage in ["diffuser", "reachability"] {
+        let exported = size(format!("{export}/{stage}/tensors.safetensors"));
+        let trained = size(format!("{run_dir}/{stage}/tensors.safetensors"));
+        assert!(
+            3 * exported < 2 * trained,
+            "{stage}: {exported} of {trained} bytes"
+        );
+    }
+    let provenance = std::fs::read_to_string(format!("{export}/provenance.toml")).unwrap();
+    assert!(provenance.contains("quick.toml") && provenance.contains("commit"));
+
+    // The Subgoal Diffuser in closed loop with the exported (toy) models, two seeds per pair:
+    // a chain at steps 0 and 10, each episode kept with its picture.
     let out = path("eval");
     let eval = [
         "eval",
@@ -169,7 +200,7 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
         "--method",
         "subgoal-diffuser",
         "--models",
-        &run_dir,
+        &export,
         "--only",
         "hairpin",
         "--steps",

@@ -72,8 +72,8 @@ pub use error::{DiffusionError, Result};
 pub use interpolation::{even_positions, interpolation_matrix};
 pub use model::{DiffuserConfig, LevelQuery, Normalization, SubgoalDiffuser};
 pub use process::{
-    Conditioned, Denoiser, Sampler, denoising_loss, gaussian, inpaint, q_sample, sample,
+    Conditioned, Denoiser, Prediction, Sampler, denoising_loss, gaussian, inpaint, q_sample, sample,
 };
 pub use schedule::{NoiseSchedule, ScheduleConfig};
-pub use train::{DiffusionTrainer, KIND, TrainConfig};
+pub use train::{DiffusionTrainer, KIND, TrainConfig, export};
 pub use unet::{TemporalUnet, UnetConfig, resample, sinusoidal_embedding};

@@ -17,7 +17,7 @@ use subdiff_nn::{Normalizer, Params, checkpoint, mish};
 
 use crate::error::{DiffusionError, Result};
 use crate::interpolation::{even_positions, interpolation_matrix};
-use crate::process::{Conditioned, Denoiser, Sampler, sample};
+use crate::process::{Conditioned, Denoiser, Prediction, Sampler, sample};
 use crate::schedule::{NoiseSchedule, ScheduleConfig};
 use crate::train::{KIND, TrainConfig};
 use crate::unet::{TemporalUnet, UnetConfig};
@@ -48,6 +48,8 @@ pub struct DiffuserConfig {
     pub clip_denoised: f64,
     /// How states are normalised (fit on the training trajectories).
     pub normalization: Normalization,
+    /// What the network predicts: the noise (the paper's), or the clean chain.
+    pub prediction: Prediction,
 }
 
 /// How the diffuser normalises states, per coordinate.
@@ -74,6 +76,7 @@ impl Default for DiffuserConfig {
             condition_noise: 0.1,
             clip_denoised: 4.0,
             normalization: Normalization::Standard,
+            prediction: Prediction::Epsilon,
         }
     }
 }
@@ -323,6 +326,7 @@ impl SubgoalDiffuser {
             &self.schedule,
             &ends,
             sampler,
+            self.config.prediction,
             self.config.clip_denoised,
             seed,
             &mut |_, _| {},

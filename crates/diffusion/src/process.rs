@@ -13,11 +13,23 @@ use rand_distr::{Distribution, StandardNormal};
 use crate::error::{DiffusionError, Result};
 use crate::schedule::NoiseSchedule;
 
-/// ε̂ = ε_θ(x_k, k) for chains `x` `[B, D, M]` at steps `k` `[B]` (f32, 1…K); the
-/// conditioning is the implementor's.
+/// The network's estimate for chains `x` `[B, D, M]` at steps `k` `[B]` (f32, 1…K): ε̂ or
+/// x̂₀, as its [`Prediction`] says; the conditioning is the implementor's.
 pub trait Denoiser {
-    /// Predicts the noise in `x`.
-    fn predict_noise(&self, x: &Tensor, k: &Tensor) -> Result<Tensor>;
+    /// Predicts the noise in `x`, or the clean chain.
+    fn predict(&self, x: &Tensor, k: &Tensor) -> Result<Tensor>;
+}
+
+/// What the network is trained to predict.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Prediction {
+    /// The noise ε (DDPM's choice; the paper's Eq. 2).
+    #[default]
+    Epsilon,
+    /// The clean chain x₀ (Diffuser's choice for its planning tasks): the loss ‖x₀ − x̂₀‖²,
+    /// and no 1/√ᾱ amplification of the network's error early in the reverse process.
+    Sample,
 }
 
 /// The U-Net with its conditioning for a batch: global `[B, G]`, local `[B, C_l, M]` (or
@@ -32,7 +44,7 @@ pub struct Conditioned<'a> {
 }
 
 impl Denoiser for Conditioned<'_> {
-    fn predict_noise(&self, x: &Tensor, k: &Tensor) -> Result<Tensor> {
+    fn predict(&self, x: &Tensor, k: &Tensor) -> Result<Tensor> {
         self.unet.forward(x, k, self.global, self.local)
     }
 }
@@ -76,13 +88,15 @@ pub fn q_sample(
     Ok((x0.broadcast_mul(&a)? + noise.broadcast_mul(&b)?)?)
 }
 
-/// The simplified DDPM loss ‖ε − ε̂‖², averaged over the chains' inner positions (the
-/// inpainted ends carry no noise to predict). `x0` `[B, D, M]`, `k` per chain.
+/// The simplified DDPM loss ‖ε − ε̂‖² (or ‖x₀ − x̂₀‖² for [`Prediction::Sample`]), averaged
+/// over the chains' inner positions (the inpainted ends carry no noise to predict). `x0`
+/// `[B, D, M]`, `k` per chain.
 pub fn denoising_loss(
     net: &impl Denoiser,
     schedule: &NoiseSchedule,
     x0: &Tensor,
     k: &[usize],
+    prediction: Prediction,
     rng: &mut ChaCha8Rng,
 ) -> Result<Tensor> {
     let (_, _, m) = x0.dims3()?;
@@ -98,8 +112,12 @@ pub fn denoising_loss(
         k.len(),
         x0.device(),
     )?;
-    let predicted = net.predict_noise(&noisy, &steps)?;
-    let error = (predicted - noise)?.narrow(2, 1, m - 2)?;
+    let predicted = net.predict(&noisy, &steps)?;
+    let target = match prediction {
+        Prediction::Epsilon => noise,
+        Prediction::Sample => x0.clone(),
+    };
+    let error = (predicted - target)?.narrow(2, 1, m - 2)?;
     Ok(error.sqr()?.mean_all()?)
 }
 
@@ -127,6 +145,7 @@ pub fn sample(
     schedule: &NoiseSchedule,
     ends: &Tensor,
     sampler: Sampler,
+    prediction: Prediction,
     clip: f64,
     seed: u64,
     observe: &mut dyn FnMut(usize, &Tensor),
@@ -148,9 +167,13 @@ pub fn sample(
     };
     for (i, &k) in steps.iter().enumerate() {
         let steps_tensor = Tensor::full(k as f32, batch, device)?;
-        let eps = net.predict_noise(&x, &steps_tensor)?;
+        let out = net.predict(&x, &steps_tensor)?;
         let a_bar = schedule.alphas_cumprod[k - 1];
-        let x0 = ((&x - (&eps * (1.0 - a_bar).sqrt())?)? / a_bar.sqrt())?.clamp(-clip, clip)?;
+        let x0 = match prediction {
+            Prediction::Epsilon => ((&x - (&out * (1.0 - a_bar).sqrt())?)? / a_bar.sqrt())?,
+            Prediction::Sample => out,
+        }
+        .clamp(-clip, clip)?;
         let eps = ((&x - (&x0 * a_bar.sqrt())?)? / (1.0 - a_bar).sqrt())?;
         x = match sampler {
             Sampler::Ddpm => {

@@ -166,6 +166,7 @@ impl<'a> DiffusionTrainer<'a> {
             self.model.schedule(),
             &batch.target,
             &k,
+            self.config.model.prediction,
             &mut rng,
         )?;
         self.optimizer
@@ -235,22 +236,6 @@ impl<'a> DiffusionTrainer<'a> {
         Ok(checkpoint::save(dir, KIND, self.steps(), config, &tensors)?)
     }
 
-    /// Saves an inference export to the folder `dir`: what sampling needs and nothing else
-    /// (the config, the EMA weights, the normaliser; no raw weights, no optimiser moments).
-    /// [`SubgoalDiffuser::load`] reads it like a training checkpoint; training cannot resume
-    /// from it.
-    pub fn export(&self, dir: &Path) -> Result<()> {
-        let mut tensors: Vec<(String, Tensor)> = self
-            .ema
-            .iter()
-            .map(|(n, t)| (format!("ema.{n}"), t.clone()))
-            .collect();
-        let device = self.model.unet().params().device();
-        tensors.extend(self.model.normalizer().named_tensors(device)?);
-        let config = toml::Table::try_from(&self.config).expect("configs serialise");
-        Ok(checkpoint::save(dir, KIND, self.steps(), config, &tensors)?)
-    }
-
     /// Resumes the run saved in `dir` on the trajectories `ids` of `dataset`.
     pub fn resume(
         dir: &Path,
@@ -282,4 +267,15 @@ impl<'a> DiffusionTrainer<'a> {
             .set_normalizer(Normalizer::from_named(&saved.tensors).map_err(mismatch)?);
         Ok(trainer)
     }
+}
+
+/// Writes an inference export of the training checkpoint `from` into `to`: what sampling
+/// needs and nothing else (the config, the EMA weights, the normaliser; no raw weights, no
+/// optimiser moments). [`SubgoalDiffuser::load`] reads it like a training checkpoint; training
+/// cannot resume from it.
+pub fn export(from: &Path, to: &Path) -> Result<()> {
+    let keep = |name: &str| name.starts_with("ema.") || name.starts_with("normalizer.");
+    checkpoint::export(from, to, KIND, keep)?;
+    // Refuse to leave an export that does not load.
+    SubgoalDiffuser::load(to, &Device::Cpu).map(|_| ())
 }

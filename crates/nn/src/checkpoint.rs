@@ -158,6 +158,18 @@ pub fn load(dir: &Path, kind: &str, device: &Device) -> Result<Checkpoint> {
     })
 }
 
+/// Copies the checkpoint of `kind` in `from` to `to` with only the tensors whose names `keep`
+/// accepts (an inference export: weights without optimiser moments), the same step and config.
+pub fn export(from: &Path, to: &Path, kind: &str, keep: impl Fn(&str) -> bool) -> Result<()> {
+    let saved = load(from, kind, &Device::Cpu)?;
+    let kept: Vec<(String, Tensor)> = saved
+        .tensors
+        .into_iter()
+        .filter(|(name, _)| keep(name))
+        .collect();
+    save(to, kind, saved.step, saved.config, &kept)
+}
+
 fn problem(path: &Path, problem: String) -> NnError {
     NnError::Checkpoint {
         path: PathBuf::from(path),

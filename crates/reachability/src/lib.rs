@@ -22,4 +22,4 @@ pub use error::{ReachabilityError, Result};
 pub use eval::{Evaluation, evaluate};
 pub use model::{ReachabilityModel, soft_min};
 pub use pairs::{PairBatch, evaluation_pairs, split, training_pairs};
-pub use train::{KIND, Trainer};
+pub use train::{KIND, Trainer, export};

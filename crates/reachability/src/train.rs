@@ -101,28 +101,15 @@ impl<'a> Trainer<'a> {
         &self.model
     }
 
-    /// Saves an inference export to the folder `dir`: weights, normaliser and config, no
-    /// optimiser moments ([`ReachabilityModel::load`](crate::ReachabilityModel::load) reads
-    /// it; training cannot resume from it).
-    pub fn export(&self, dir: &Path) -> Result<()> {
-        self.write(dir, false)
-    }
-
     /// Saves weights, optimiser moments, normaliser and config into the folder `dir`.
     pub fn save(&self, dir: &Path) -> Result<()> {
-        self.write(dir, true)
-    }
-
-    fn write(&self, dir: &Path, with_moments: bool) -> Result<()> {
         let mut tensors: Vec<(String, Tensor)> = self
             .model
             .params()
             .vars()
             .map(|(n, v)| (n.to_string(), v.as_tensor().clone()))
             .collect();
-        if with_moments {
-            tensors.extend(self.optimizer.state());
-        }
+        tensors.extend(self.optimizer.state());
         tensors.extend(
             self.model
                 .normalizer()
@@ -131,4 +118,15 @@ impl<'a> Trainer<'a> {
         let config = toml::Table::try_from(self.model.config()).expect("configs serialise");
         Ok(checkpoint::save(dir, KIND, self.steps(), config, &tensors)?)
     }
+}
+
+/// Writes an inference export of the training checkpoint `from` into `to`: the weights, the
+/// normaliser and the config, no optimiser moments ([`ReachabilityModel::load`] reads it;
+/// training cannot resume from it).
+pub fn export(from: &Path, to: &Path) -> Result<()> {
+    let model = ReachabilityModel::load(from, &Device::Cpu)?;
+    let weights: Vec<String> = model.params().vars().map(|(n, _)| n.to_string()).collect();
+    let keep = |name: &str| name.starts_with("normalizer.") || weights.iter().any(|w| w == name);
+    checkpoint::export(from, to, KIND, keep)?;
+    ReachabilityModel::load(to, &Device::Cpu).map(|_| ())
 }
