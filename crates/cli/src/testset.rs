@@ -11,7 +11,11 @@ pub struct TestSetArgs {
     /// The task.
     #[arg(long)]
     task: String,
-    /// Where to write (default: assets/testsets/<task>.toml).
+    /// The validation set instead (assets/testsets/<task>-validation.toml): pairs by other
+    /// rules, for choosing settings.
+    #[arg(long)]
+    validation: bool,
+    /// Where to write (default: assets/testsets/<task>.toml, or <task>-validation.toml).
     #[arg(long)]
     out: Option<PathBuf>,
 }
@@ -19,7 +23,11 @@ pub struct TestSetArgs {
 /// Generates and writes the test set, printing each pair's start-to-goal distance.
 pub fn run(args: &TestSetArgs) -> Result<()> {
     let task = task_by_name(&args.task)?;
-    let pairs = task.generate_pairs()?;
+    let pairs = if args.validation {
+        task.generate_validation_pairs()?
+    } else {
+        task.generate_pairs()?
+    };
     for pair in &pairs {
         let episode = task.episode(pair)?;
         let mut sim = subdiff_dynamics::Simulator::new(task.model())?;
@@ -35,7 +43,13 @@ pub fn run(args: &TestSetArgs) -> Result<()> {
             distance_cm(&start, &pair.goal)
         );
     }
-    let path = args.out.clone().unwrap_or_else(|| task.test_set_path());
+    let path = args.out.clone().unwrap_or_else(|| {
+        if args.validation {
+            task.validation_set_path()
+        } else {
+            task.test_set_path()
+        }
+    });
     TestSet {
         task: task.name().to_string(),
         pairs,

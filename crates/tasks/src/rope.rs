@@ -9,7 +9,7 @@
 //! The test pairs come from authored gripper paths (a loop, an S, a hook, …) jittered by each
 //! pair's seed and played in the simulator: the goal is wherever the rope comes to rest.
 
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use subdiff_dynamics::{Model, Simulator};
 
@@ -93,6 +93,74 @@ impl Task for RopeTask {
                 })
             })
             .collect()
+    }
+
+    /// Ten pairs by the rules of [`validation_pair`]: random gripper paths, not the authored
+    /// shapes of the test pairs.
+    fn generate_validation_pairs(&self) -> Result<Vec<TestPair>> {
+        (0..10).map(|i| validation_pair(self, i)).collect()
+    }
+}
+
+/// The validation pairs' rules, fixed before any method ran on them: pair i (seed 5000 + i)
+/// starts from the model's initial state moved by a start script of 2 waypoints, then its
+/// goal script of 4 waypoints; every waypoint is drawn uniformly from the gripper's workspace
+/// box at table height, kept only within the rope's reach of the anchor (less 2 cm) and at
+/// least 10 cm from the waypoint before it (the first from the gripper's position); the start
+/// settles for 15 steps, the goal for 20; a pair whose goal script is longer than the episode
+/// limit, whose simulation diverges, or whose goal comes to rest within 30 cm (stacked) of the
+/// start, is drawn again (both scripts) from the same stream.
+fn validation_pair(task: &RopeTask, i: usize) -> Result<TestPair> {
+    let seed = 5000 + i as u64;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let box_ = task.workspace();
+    let mut draw = |from: [f64; 3], count: usize| -> Vec<[f64; 3]> {
+        let mut at = from;
+        let mut waypoints = Vec::with_capacity(count);
+        while waypoints.len() < count {
+            let p = [
+                rng.random_range(box_.min[0]..=box_.max[0]),
+                rng.random_range(box_.min[1]..=box_.max[1]),
+                HEIGHT,
+            ];
+            let step = ((p[0] - at[0]).powi(2) + (p[1] - at[1]).powi(2)).sqrt();
+            if task.accepts_target(p) && step >= 0.1 {
+                waypoints.push(p);
+                at = p;
+            }
+        }
+        waypoints
+    };
+    let initial = Simulator::new(&task.model)?.observe().gripper;
+    loop {
+        let start = Script {
+            waypoints: draw(initial, 2),
+            settle: 15,
+        };
+        let goal_script = Script {
+            waypoints: draw(*start.waypoints.last().expect("two"), 4),
+            settle: 20,
+        };
+        let mut sim = Simulator::new(&task.model)?;
+        if start.play("validation", &mut sim, usize::MAX).is_err() {
+            continue; // diverged
+        }
+        let from = sim.observe().stacked_keypoints();
+        match goal_script.play("validation", &mut sim, task.episode_limit()) {
+            Ok(_) => {}
+            Err(_) => continue, // too long, or diverged
+        }
+        let goal = sim.observe().stacked_keypoints();
+        if crate::metric::distance_cm(&from, &goal) < 30.0 {
+            continue;
+        }
+        return Ok(TestPair {
+            name: format!("validation-{i}"),
+            seed,
+            start,
+            goal_script,
+            goal,
+        });
     }
 }
 

@@ -139,6 +139,23 @@ pub trait Task: Send + Sync {
     /// holds).
     fn generate_pairs(&self) -> Result<Vec<TestPair>>;
 
+    /// Generates the task's validation pairs (what `assets/testsets/<name>-validation.toml`
+    /// holds): made like the test pairs but by other rules and seeds, for choosing settings
+    /// without touching the test set. By default the task has none.
+    fn generate_validation_pairs(&self) -> Result<Vec<TestPair>> {
+        Err(crate::error::TaskError::TestSet {
+            path: self.test_set_path(),
+            problem: format!("the {} task has no validation set", self.name()),
+        })
+    }
+
+    /// The validation set's path, `assets/testsets/<name>-validation.toml`.
+    fn validation_set_path(&self) -> PathBuf {
+        assets_dir()
+            .join("testsets")
+            .join(format!("{}-validation.toml", self.name()))
+    }
+
     /// The episode of a test pair: its start script played from the initial state, then its
     /// goal script from there to record the goal path.
     fn episode(&self, pair: &TestPair) -> Result<Episode> {

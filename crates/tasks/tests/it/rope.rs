@@ -58,6 +58,31 @@ fn the_stored_test_set_is_what_the_generator_produces() {
 }
 
 #[test]
+fn the_stored_validation_set_is_what_its_rules_produce_and_apart_from_the_test_set() {
+    let task = RopeTask::new().unwrap();
+    let stored = TestSet::read(task.validation_set_path(), "rope", 30).unwrap();
+    let generated = task.generate_validation_pairs().unwrap();
+    assert_eq!(stored.pairs.len(), 10);
+    let test = test_set(&task);
+    for (g, s) in generated.iter().zip(&stored.pairs) {
+        assert_eq!(
+            (&g.name, g.seed, &g.goal_script),
+            (&s.name, s.seed, &s.goal_script)
+        );
+        assert!(distance_cm(&g.goal, &s.goal) < 1.0, "{}", g.name);
+        assert!(test.pairs.iter().all(|t| t.seed != s.seed));
+        // Reachable within the limit, and far from the start.
+        let episode = task.episode(s).unwrap();
+        assert!(episode.goal_path.len() <= task.episode_limit() + 1);
+        assert!(
+            distance_cm(&episode.goal_path[0], &s.goal) >= 30.0,
+            "{}",
+            s.name
+        );
+    }
+}
+
+#[test]
 fn the_rope_lies_on_the_table_and_the_scene_is_the_table() {
     let task = RopeTask::new().unwrap();
     let (start, scene) = task.reset(0).unwrap();
