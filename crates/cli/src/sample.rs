@@ -44,6 +44,9 @@ pub struct SampleArgs {
     /// Fewest steps of a truncation (the finest level has 17 states).
     #[arg(long, default_value_t = 16)]
     min_steps: usize,
+    /// The level of the hierarchy measured (default: the finest).
+    #[arg(long)]
+    level: Option<usize>,
     /// Chains sampled per truncation (their mean, and the best of them).
     #[arg(long, default_value_t = 4)]
     chains: usize,
@@ -68,6 +71,7 @@ struct Quality<'a> {
     models: String,
     sampler: String,
     truncations: usize,
+    level: usize,
     chains: usize,
     diffuser: QualityRow,
     straight_line: QualityRow,
@@ -110,10 +114,16 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         n => Sampler::Ddim(n),
     };
     let hierarchy = model.config().hierarchy.clone();
-    // The finest level at even positions: where the truth lies.
+    let level = args.level.unwrap_or(hierarchy.len() - 1);
+    anyhow::ensure!(
+        (1..hierarchy.len()).contains(&level),
+        "--level must be in 1..={} (the hierarchy {hierarchy:?})",
+        hierarchy.len() - 1
+    );
+    // The level at even positions: where the truth lies.
     let config = GeneratorConfig {
         redistribution: false,
-        resolution: Resolution::Fixed(hierarchy.len() - 1),
+        resolution: Resolution::Fixed(level),
         chains: 1,
         selection: Selection::First,
         ddim_steps: args.ddim,
@@ -123,7 +133,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         SubgoalGenerator::new(sampler, reach.clone(), config.clone(), horizon)
     };
     let diffuser = generator(Box::new(DiffuserSampler::new(Arc::new(model), sampler)))?;
-    let straight = generator(Box::new(StraightLine::new(hierarchy)))?;
+    let straight = generator(Box::new(StraightLine::new(hierarchy.clone())))?;
 
     let reference = Simulator::new(task.model())?.observe().stacked_keypoints();
     let pairs = task.rigid_pairs();
@@ -161,12 +171,13 @@ pub fn run(args: &SampleArgs) -> Result<()> {
     bar.finish_and_clear();
 
     println!(
-        "{} truncations (≥ {} steps) of the {} held-out trajectories of {}; {} chains each, {sampler:?}, finest level at even positions; models {}",
+        "{} truncations (≥ {} steps) of the {} held-out trajectories of {}; {} chains each, {sampler:?}, level {level} ({} states) at even positions; models {}",
         truncations.len(),
         args.min_steps,
         held_out.len(),
         dataset_path.display(),
         args.chains,
+        hierarchy[level],
         run.display()
     );
     let shape_name = match task.name() {
@@ -192,6 +203,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         models: run.display().to_string(),
         sampler: format!("{sampler:?}"),
         truncations: truncations.len(),
+        level,
         chains: args.chains,
         diffuser: diffuser_row,
         straight_line: straight_row,
