@@ -20,7 +20,8 @@ Commands:
                     then the Python peers (mujoco.rollout, PyTorch); prints the side-by-side
                     tables
   <other> [args]    setup, then the `subdiff` binary (release build): demo, collect,
-                    merge, eval, testset; `cargo xtask <other> --help` for its options
+                    merge, coverage, train, sample, export, eval, testset;
+                    `cargo xtask <other> --help` for its options
   help              this text
 
 Environment:

@@ -1,5 +1,5 @@
-//! `subdiff demo`: the main job of `cargo xtask demo`. A method (by default MPPI alone) on one
-//! rope test pair, with the plots of what happened.
+//! `subdiff demo`: the main job of `cargo xtask demo`. The Subgoal Diffuser with the shipped
+//! rope models (or another method) on one rope test pair, with the plots of what happened.
 
 use std::path::PathBuf;
 
@@ -17,7 +17,7 @@ pub struct DemoArgs {
     #[arg(long, default_value = "s-shape")]
     pair: String,
     /// The method (as in `eval`).
-    #[arg(long, default_value = "mppi")]
+    #[arg(long, default_value = "subgoal-diffuser")]
     method: Method,
     /// The trained models (default: assets/checkpoints/rope).
     #[arg(long)]

@@ -31,7 +31,7 @@ enum Command {
     Coverage(collect::CoverageArgs),
     /// Merge dataset shards of one collection run.
     Merge(collect::MergeArgs),
-    /// Run MPPI alone on one rope test pair and plot what happened.
+    /// Run the Subgoal Diffuser on one rope test pair and plot what happened.
     Demo(demo::DemoArgs),
     /// Export a training run's models for inference (what the planner loads).
     Export(export::ExportArgs),
