@@ -19,7 +19,10 @@ pub struct PlannerConfig {
     pub mppi: MppiConfig,
     /// The goal-set cost (the paper's λ_remote, γ, λ_col, λ_smooth).
     pub goal_set: GoalSetConfig,
-    /// When the tracker counts a subgoal as reached.
+    /// When the tracker counts a subgoal as reached: within 6 cm, or beaten by a later
+    /// subgoal (`skip_beaten`). This implementation's choice (the paper states no rule), made
+    /// on the rope validation set against the 3 cm threshold alone: 14.51 ± 8.10 against
+    /// 14.57 ± 8.35 cm (docs/results.md), no real difference with regeneration every 10 steps.
     pub reach: ReachRule,
     /// The level loop: redistribution, resolution, chains per level, the sampler.
     pub generator: GeneratorConfig,
@@ -34,7 +37,10 @@ impl Default for PlannerConfig {
         Self {
             mppi: MppiConfig::default(),
             goal_set: GoalSetConfig::default(),
-            reach: ReachRule::default(),
+            reach: ReachRule {
+                threshold: 0.06,
+                skip_beaten: true,
+            },
             generator: GeneratorConfig::default(),
             regenerate_every: 10,
             oracle_subgoals: 16,
