@@ -65,7 +65,9 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             .planner(model, &PlannerConfig::default(), &models, args.threads)?;
     let record = run_episode(&task, planner.as_mut(), &task.episode(pair)?, args.steps)?;
     for (t, d) in record.distances_cm.iter().enumerate().step_by(25) {
-        let subgoals = record.steps.get(t).map_or(0, |s| s.subgoals);
+        // The step planned at t (the last one for the final state).
+        let planned = record.steps.get(t).or(record.steps.last());
+        let subgoals = planned.map_or(0, |s| s.subgoals);
         println!("  step {t:>3}: {d:6.2} cm from the goal, {subgoals} subgoals followed");
     }
     let steps = record.distances_cm.len() - 1;

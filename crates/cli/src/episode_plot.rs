@@ -1,7 +1,8 @@
 //! One episode's picture (`episodes/<pair>-seed<s>-steps<n>.svg`): the number of subgoals
 //! followed against the control step (left), and a top view (right) of the start (grey), the
 //! goal (red, dashed), the final keypoints (blue) and the chain generated at a few
-//! regeneration steps (one colour each, every subgoal a thin line).
+//! regeneration steps with subgoals before the goal (one colour each, every subgoal a thin
+//! line).
 
 use std::path::Path;
 
@@ -53,6 +54,8 @@ fn draw(svg: &mut String, record: &EpisodeRecord) -> Result<()> {
         .iter()
         .enumerate()
         .filter_map(|(t, s)| s.generation.as_ref().map(|g| (t, &g.chain)))
+        // A chain of the goal alone says nothing the goal does not.
+        .filter(|(_, chain)| chain.len() > 1)
         .collect();
     let every = generations.len().div_ceil(SHOWN).max(1);
     let shown: Vec<_> = generations.into_iter().step_by(every).collect();

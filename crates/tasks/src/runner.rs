@@ -61,7 +61,7 @@ impl EpisodeRecord {
         self.steps
             .iter()
             .filter_map(|s| s.generation.as_ref().map(|g| g.seconds))
-            .sum()
+            .fold(0.0, |total, s| total + s) // (an empty `sum` of f64 is −0.0)
     }
 }
 
