@@ -11,7 +11,7 @@ use candle_core::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use subdiff_dataset::Dataset;
-use subdiff_diffusion::{Sampler, SubgoalDiffuser};
+use subdiff_diffusion::SubgoalDiffuser;
 use subdiff_dynamics::Simulator;
 use subdiff_planner::{
     DiffuserSampler, GeneratorConfig, LevelSampler, QualityRow, Resolution, Selection,
@@ -109,10 +109,6 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         args.min_steps,
         args.seed,
     );
-    let sampler = match args.ddim {
-        0 => Sampler::Ddpm,
-        n => Sampler::Ddim(n),
-    };
     let hierarchy = model.config().hierarchy.clone();
     let level = args.level.unwrap_or(hierarchy.len() - 1);
     anyhow::ensure!(
@@ -128,6 +124,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         selection: Selection::First,
         ddim_steps: args.ddim,
     };
+    let sampler = config.sampler();
     let horizon = reach.config().horizon;
     let generator = |sampler: Box<dyn LevelSampler>| {
         SubgoalGenerator::new(sampler, reach.clone(), config.clone(), horizon)

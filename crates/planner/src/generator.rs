@@ -11,7 +11,7 @@
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
-use subdiff_diffusion::{LevelQuery, even_positions};
+use subdiff_diffusion::{LevelQuery, Sampler, even_positions};
 
 use crate::error::{Error, Result};
 use crate::level_sampler::LevelSampler;
@@ -61,6 +61,14 @@ impl Default for GeneratorConfig {
 }
 
 impl GeneratorConfig {
+    /// The reverse process `ddim_steps` names.
+    pub fn sampler(&self) -> Sampler {
+        match self.ddim_steps {
+            0 => Sampler::Ddpm,
+            n => Sampler::Ddim(n),
+        }
+    }
+
     /// Checks the fields.
     pub fn validate(&self) -> Result<()> {
         if self.chains == 0 {

@@ -7,7 +7,7 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 use candle_core::Device;
-use subdiff_diffusion::{Sampler, SubgoalDiffuser};
+use subdiff_diffusion::{DiffuserConfig, SubgoalDiffuser};
 use subdiff_dynamics::Model;
 use subdiff_reachability::ReachabilityModel;
 use subdiff_tasks::Planner;
@@ -91,15 +91,11 @@ impl Method {
                 let diffuser = models.diffuser(state_dim);
                 let sampler: Box<dyn LevelSampler> = match self {
                     Method::SubgoalDiffuser => {
-                        let sampler = match config.generator.ddim_steps {
-                            0 => Sampler::Ddpm,
-                            n => Sampler::Ddim(n),
-                        };
-                        Box::new(DiffuserSampler::new(diffuser?, sampler))
+                        Box::new(DiffuserSampler::new(diffuser?, config.generator.sampler()))
                     }
                     // The straight line over the diffuser's hierarchy, or the paper's.
                     _ => Box::new(StraightLine::new(diffuser.map_or_else(
-                        |_| vec![2, 3, 5, 7, 9, 17],
+                        |_| DiffuserConfig::default().hierarchy,
                         |d| d.config().hierarchy.clone(),
                     ))),
                 };
