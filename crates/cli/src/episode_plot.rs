@@ -11,7 +11,7 @@ use plotters::prelude::*;
 use subdiff_tasks::EpisodeRecord;
 
 use crate::fonts::{self, SANS};
-use crate::report::atomic_write;
+use crate::report::{atomic_write, square_around, top_view};
 
 /// Regeneration steps drawn in the top view.
 const SHOWN: usize = 4;
@@ -59,29 +59,20 @@ fn draw(svg: &mut String, record: &EpisodeRecord) -> Result<()> {
         .collect();
     let every = generations.len().div_ceil(SHOWN).max(1);
     let shown: Vec<_> = generations.into_iter().step_by(every).collect();
-    let xy = |v: &[f64]| v.chunks_exact(3).map(|k| (k[0], k[1])).collect::<Vec<_>>();
     let mut points: Vec<(f64, f64)> = [
         &record.goal,
         &record.final_keypoints,
         &record.start_keypoints,
     ]
     .iter()
-    .flat_map(|v| xy(v))
+    .flat_map(|v| top_view(v))
     .collect();
-    points.extend(shown.iter().flat_map(|(_, c)| c.iter().flat_map(|s| xy(s))));
-    let (mut lo, mut hi) = (
-        (f64::INFINITY, f64::INFINITY),
-        (f64::NEG_INFINITY, f64::NEG_INFINITY),
+    points.extend(
+        shown
+            .iter()
+            .flat_map(|(_, c)| c.iter().flat_map(|s| top_view(s))),
     );
-    for &(x, y) in &points {
-        lo = (lo.0.min(x), lo.1.min(y));
-        hi = (hi.0.max(x), hi.1.max(y));
-    }
-    if !lo.0.is_finite() {
-        (lo, hi) = ((-0.5, -0.5), (0.5, 0.5));
-    }
-    let half = ((hi.0 - lo.0).max(hi.1 - lo.1) / 2.0 + 0.03).max(0.05);
-    let centre = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
+    let (x_range, y_range) = square_around(&points);
     let mut top = ChartBuilder::on(&right)
         .caption(
             format!("top view ({:.1} cm at best)", record.min_distance_cm()),
@@ -90,10 +81,7 @@ fn draw(svg: &mut String, record: &EpisodeRecord) -> Result<()> {
         .margin(10)
         .x_label_area_size(25)
         .y_label_area_size(35)
-        .build_cartesian_2d(
-            centre.0 - half..centre.0 + half,
-            centre.1 - half..centre.1 + half,
-        )?;
+        .build_cartesian_2d(x_range, y_range)?;
     top.configure_mesh()
         .x_desc("x (m)")
         .y_desc("y (m)")
@@ -101,7 +89,10 @@ fn draw(svg: &mut String, record: &EpisodeRecord) -> Result<()> {
     for (i, (t, chain)) in shown.iter().enumerate() {
         let color = Palette99::pick(i + 2).to_rgba();
         for subgoal in chain.iter() {
-            top.draw_series(LineSeries::new(xy(subgoal), color.mix(0.5).stroke_width(1)))?;
+            top.draw_series(LineSeries::new(
+                top_view(subgoal),
+                color.mix(0.5).stroke_width(1),
+            ))?;
         }
         top.draw_series(std::iter::once(Circle::new((0.0, 0.0), 0, color)))?
             .label(format!("chain at step {t}"))
@@ -117,11 +108,11 @@ fn draw(svg: &mut String, record: &EpisodeRecord) -> Result<()> {
         (&record.final_keypoints, BLUE.to_rgba(), "final"),
     ];
     for (state, color, label) in series {
-        top.draw_series(LineSeries::new(xy(state), color.stroke_width(2)))?
+        top.draw_series(LineSeries::new(top_view(state), color.stroke_width(2)))?
             .label(label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], color));
         top.draw_series(
-            xy(state)
+            top_view(state)
                 .into_iter()
                 .map(|p| Circle::new(p, 2, color.filled())),
         )?;

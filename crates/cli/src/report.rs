@@ -196,29 +196,15 @@ fn plot(svg: &mut String, task: &str, method: &str, records: &[EpisodeRecord]) -
 
     let panels = right.split_evenly((2, columns));
     for (panel, r) in panels.iter().zip(records) {
-        let xy = |v: &[f64]| v.chunks_exact(3).map(|k| (k[0], k[1])).collect::<Vec<_>>();
-        let (goal, last) = (xy(&r.goal), xy(&r.final_keypoints));
-        let all = goal.iter().chain(&last);
-        let (mut lo, mut hi) = (
-            (f64::INFINITY, f64::INFINITY),
-            (f64::NEG_INFINITY, f64::NEG_INFINITY),
-        );
-        for &(x, y) in all {
-            lo = (lo.0.min(x), lo.1.min(y));
-            hi = (hi.0.max(x), hi.1.max(y));
-        }
-        let half = ((hi.0 - lo.0).max(hi.1 - lo.1) / 2.0 + 0.03).max(0.05);
-        let centre = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
+        let (goal, last) = (top_view(&r.goal), top_view(&r.final_keypoints));
+        let (x_range, y_range) = square_around(goal.iter().chain(&last));
         let mut top = ChartBuilder::on(panel)
             .caption(
                 format!("{} ({:.1} cm)", r.name, r.min_distance_cm()),
                 (SANS, 13),
             )
             .margin(6)
-            .build_cartesian_2d(
-                centre.0 - half..centre.0 + half,
-                centre.1 - half..centre.1 + half,
-            )?;
+            .build_cartesian_2d(x_range, y_range)?;
         top.draw_series(LineSeries::new(goal.clone(), RED.stroke_width(1)))?;
         top.draw_series(goal.iter().map(|&p| Circle::new(p, 2, RED.filled())))?;
         top.draw_series(LineSeries::new(last.clone(), BLUE.stroke_width(2)))?;
@@ -226,4 +212,33 @@ fn plot(svg: &mut String, task: &str, method: &str, records: &[EpisodeRecord]) -
     }
     root.present()?;
     Ok(())
+}
+
+/// The keypoints of a state (K × 3 values) seen from above: (x, y) each.
+pub fn top_view(state: &[f64]) -> Vec<(f64, f64)> {
+    state.chunks_exact(3).map(|k| (k[0], k[1])).collect()
+}
+
+/// A square view (x and y ranges, metres) around `points` with 3 cm to spare and at least
+/// 10 cm across; ±0.5 m around the origin for no points.
+pub fn square_around<'a>(
+    points: impl IntoIterator<Item = &'a (f64, f64)>,
+) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+    let (mut lo, mut hi) = (
+        (f64::INFINITY, f64::INFINITY),
+        (f64::NEG_INFINITY, f64::NEG_INFINITY),
+    );
+    for &(x, y) in points {
+        lo = (lo.0.min(x), lo.1.min(y));
+        hi = (hi.0.max(x), hi.1.max(y));
+    }
+    if !lo.0.is_finite() {
+        (lo, hi) = ((-0.5, -0.5), (0.5, 0.5));
+    }
+    let half = ((hi.0 - lo.0).max(hi.1 - lo.1) / 2.0 + 0.03).max(0.05);
+    let centre = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
+    (
+        centre.0 - half..centre.0 + half,
+        centre.1 - half..centre.1 + half,
+    )
 }

@@ -214,12 +214,10 @@ impl SubgoalGenerator {
             Selection::ShortestSegment => largest(segments),
             Selection::ShortestTotal => segments.iter().sum(),
         };
-        (0..distances.len()).fold(0, |best, i| {
-            if score(&distances[i]) < score(&distances[best]) {
-                i
-            } else {
-                best
-            }
-        })
+        // The first of the best (each score computed once).
+        let scores: Vec<f64> = distances.iter().map(score).collect();
+        (0..scores.len())
+            .min_by(|&a, &b| scores[a].total_cmp(&scores[b]))
+            .unwrap_or(0)
     }
 }

@@ -97,14 +97,15 @@ impl SubgoalSource for Oracle {
 
     fn generate(&mut self, observed: &[f64], _seed: u64) -> Result<Generation> {
         let began = Instant::now();
-        let distance = |i: usize| stacked_distance(observed, &self.path[i]);
-        let nearest = (0..self.path.len()).fold(0, |best, i| {
-            if distance(i) < distance(best) {
-                i
-            } else {
-                best
-            }
-        });
+        // The first of the nearest path states (each distance computed once).
+        let distances: Vec<f64> = self
+            .path
+            .iter()
+            .map(|state| stacked_distance(observed, state))
+            .collect();
+        let nearest = (0..distances.len())
+            .min_by(|&a, &b| distances[a].total_cmp(&distances[b]))
+            .ok_or_else(|| Error::Models("the oracle has no goal path: reset it first".into()))?;
         let last = self.path.len() - 1;
         let count = (last - nearest).min(self.subgoals);
         let mut chain: Vec<Vec<f64>> = if count == 0 {
