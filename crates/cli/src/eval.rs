@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use subdiff_planner::{Method, Models, PlannerConfig};
-use subdiff_tasks::{EpisodeRecord, Task, TestSet, metric::mean_std, run_episode, task_by_name};
+use subdiff_tasks::{EpisodeRecord, Task, TestSet, run_episode, task_by_name};
 
 use crate::{episode_plot, report};
 
@@ -155,20 +155,8 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         }
     }
     bar.finish_and_clear();
-    report::write(&out, task.name(), planner.name(), &args.seeds, &records)
+    let (mean, std) = report::write(&out, task.name(), planner.name(), &args.seeds, &records)
         .with_context(|| format!("writing {}", out.display()))?;
-    let per_pair: Vec<f64> = (0..set.pairs.len())
-        .map(|p| {
-            let seeds: Vec<f64> = records
-                .iter()
-                .skip(p)
-                .step_by(set.pairs.len())
-                .map(EpisodeRecord::min_distance_cm)
-                .collect();
-            mean_std(&seeds).0
-        })
-        .collect();
-    let (mean, std) = mean_std(&per_pair);
     println!(
         "{} on {}: {mean:.2} ± {std:.2} cm over {} pairs × {} seeds (minimum distance to the goal, as in Table 1)",
         planner.name(),

@@ -51,16 +51,19 @@ struct Results<'a> {
 
 /// Writes the three files into `out` (created if needed), each atomically. `records` holds,
 /// for each seed of `seeds` in turn, one episode per pair (in the same pair order); the CSV
-/// and the plot show the first seed's.
+/// and the plot show the first seed's. Returns Table 1's mean ± std (cm) over the pairs of
+/// their per-pair mean over seeds.
 pub fn write(
     out: &Path,
     task: &str,
     method: &str,
     seeds: &[u64],
     all: &[EpisodeRecord],
-) -> Result<()> {
+) -> Result<(f64, f64)> {
+    anyhow::ensure!(!all.is_empty(), "no episodes to report");
     std::fs::create_dir_all(out)?;
-    let per_seed: Vec<&[EpisodeRecord]> = all.chunks(all.len() / seeds.len().max(1)).collect();
+    let per_pair = (all.len() / seeds.len().max(1)).max(1);
+    let per_seed: Vec<&[EpisodeRecord]> = all.chunks(per_pair).collect();
     let records = per_seed[0];
     let score =
         |pair: usize| -> Vec<f64> { per_seed.iter().map(|r| r[pair].min_distance_cm()).collect() };
@@ -139,7 +142,8 @@ pub fn write(
 
     let mut svg = String::new();
     plot(&mut svg, task, method, records)?;
-    atomic_write(&out.join("plot.svg"), svg.as_bytes())
+    atomic_write(&out.join("plot.svg"), svg.as_bytes())?;
+    Ok((mean_cm, std_cm))
 }
 
 /// Writes `bytes` to `path` through a temporary name.

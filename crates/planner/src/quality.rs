@@ -99,6 +99,7 @@ pub fn chain_quality(
     seed: u64,
     progress: &mut dyn FnMut(),
 ) -> Result<QualityRow> {
+    let chains = chains.max(1);
     let mut all = Vec::new();
     let mut best = 0.0;
     for (n, t) in truncations.iter().enumerate() {
@@ -107,7 +108,7 @@ pub fn chain_quality(
             dataset.state(t.trajectory, t.end),
         );
         let mut errors = Vec::new();
-        for c in 0..chains.max(1) {
+        for c in 0..chains {
             let chain_seed = seed.wrapping_add((n * chains + c) as u64);
             let generated = generator.generate(o_cur, o_goal, None, chain_seed)?;
             let m = generated.chain.len();
