@@ -190,8 +190,15 @@ impl SubgoalGenerator {
             }
             let distances = segment_distances(self.reach.as_ref(), &candidates)?;
             let kept = self.select(&distances);
-            chain = candidates.into_iter().nth(kept).expect("selected of them");
-            segments = distances.into_iter().nth(kept).expect("one per chain");
+            let (Some(kept_chain), Some(kept_segments)) = (
+                candidates.into_iter().nth(kept),
+                distances.into_iter().nth(kept),
+            ) else {
+                return Err(Error::Config(format!(
+                    "the level sampler returned no chain for level {level}"
+                )));
+            };
+            (chain, segments) = (kept_chain, kept_segments);
             if self
                 .config
                 .resolution
