@@ -71,10 +71,7 @@ impl Simulator {
         quaternion: [f64; 4],
     ) -> Result<()> {
         let raw = self.model.raw();
-        let problem = |problem: String| DynamicsError::Model {
-            source_name: self.model.source_name().to_string(),
-            problem,
-        };
+        let problem = |problem: String| self.model_problem(problem);
         let id = raw
             .name_to_id(MjtObjBase::mjOBJ_BODY, body)
             .ok_or_else(|| problem(format!("no body named `{body}`")))?;
@@ -95,6 +92,83 @@ impl Simulator {
         self.data.mocap_quat_mut()[mocap] = quaternion.map(|q| q / norm);
         self.data.kinematics();
         Ok(())
+    }
+
+    /// Moves the gripper to `position` at once. For building start states: during an episode
+    /// the gripper moves only by controls.
+    pub fn place_gripper(&mut self, position: [f64; 3]) -> Result<()> {
+        if !position.iter().all(|x| x.is_finite()) {
+            return Err(self.model_problem(format!("invalid gripper position {position:?}")));
+        }
+        self.data.mocap_pos_mut()[self.model.gripper_mocap()] = position;
+        self.data.kinematics();
+        Ok(())
+    }
+
+    /// Sets the free joint `joint` to `position` and the orientation `quaternion` (w, x, y, z),
+    /// at rest. For building start states.
+    pub fn set_free_joint(
+        &mut self,
+        joint: &str,
+        position: [f64; 3],
+        quaternion: [f64; 4],
+    ) -> Result<()> {
+        let norm = quaternion.iter().map(|q| q * q).sum::<f64>().sqrt();
+        if !(norm > 1e-12 && position.iter().chain(&quaternion).all(|x| x.is_finite())) {
+            return Err(self.model_problem(format!(
+                "invalid pose for joint `{joint}`: {position:?}, {quaternion:?}"
+            )));
+        }
+        let (qpos, dof) = self.joint_address(joint, &[MjtJoint::mjJNT_FREE])?;
+        self.data.qpos_mut()[qpos..qpos + 3].copy_from_slice(&position);
+        for (q, value) in self.data.qpos_mut()[qpos + 3..qpos + 7]
+            .iter_mut()
+            .zip(quaternion)
+        {
+            *q = value / norm;
+        }
+        self.data.qvel_mut()[dof..dof + 6].fill(0.0);
+        self.data.kinematics();
+        Ok(())
+    }
+
+    /// Sets the 1-dof joint `joint` (a hinge's angle in radians, a slide's offset in metres),
+    /// at rest. For building start states.
+    pub fn set_joint_position(&mut self, joint: &str, value: f64) -> Result<()> {
+        if !value.is_finite() {
+            return Err(self.model_problem(format!("invalid position {value} for `{joint}`")));
+        }
+        let (qpos, dof) =
+            self.joint_address(joint, &[MjtJoint::mjJNT_HINGE, MjtJoint::mjJNT_SLIDE])?;
+        self.data.qpos_mut()[qpos] = value;
+        self.data.qvel_mut()[dof] = 0.0;
+        self.data.kinematics();
+        Ok(())
+    }
+
+    /// The qpos and dof addresses of the joint `joint`, which must be of one of `kinds`.
+    fn joint_address(&self, joint: &str, kinds: &[MjtJoint]) -> Result<(usize, usize)> {
+        let raw = self.model.raw();
+        let id = raw
+            .name_to_id(MjtObjBase::mjOBJ_JOINT, joint)
+            .ok_or_else(|| self.model_problem(format!("no joint named `{joint}`")))?;
+        if !kinds.contains(&raw.jnt_type()[id]) {
+            return Err(self.model_problem(format!(
+                "joint `{joint}` is a {:?}, not one of {kinds:?}",
+                raw.jnt_type()[id]
+            )));
+        }
+        Ok((
+            raw.jnt_qposadr()[id] as usize,
+            raw.jnt_dofadr()[id] as usize,
+        ))
+    }
+
+    fn model_problem(&self, problem: String) -> DynamicsError {
+        DynamicsError::Model {
+            source_name: self.model.source_name().to_string(),
+            problem,
+        }
     }
 
     /// The position (qpos) of the 1-dof joint `joint` (a hinge's angle in radians, a slide's

@@ -7,9 +7,11 @@
 //! x ∈ [−0.45, 0.3], y ∈ [−0.45, 0.45], clear of the notebook, the table and one another.
 //! The random policy's workspace is x ∈ [−0.45, 0.75], y ∈ [−0.45, 0.45], z ∈ [0.005, 0.7].
 //!
-//! Collection starts ([`Task::reset`]) vary: open on the floor, laid open on the table, or part
-//! of the way to closed, so that the random policy's data covers the table and the closed
-//! notebook (with floor starts alone, no state came within 27 cm of a test goal).
+//! Collection starts ([`Task::reset`]) put the notebook at a random pose on the floor or the
+//! table with a random hinge angle, so that the random policy's data covers the table and the
+//! closed notebook (with the test pairs' floor start alone, no state came within 27 cm of a
+//! test goal). They are drawn independently of the test pairs' pick-lay-close script, as the
+//! paper's random-policy setting requires.
 //!
 //! Success, besides the keypoint metric: the hinge within 15° of closed, every keypoint on the
 //! table (above its top, inside its footprint), and the gripper never inside a solid.
@@ -17,9 +19,9 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use subdiff_dynamics::{Model, PhysicsState, Simulator};
-use subdiff_sdf::{Scene, SignedDistance};
+use subdiff_sdf::{Scene, Shape, SignedDistance};
 
-use crate::error::Result;
+use crate::error::{Result, TaskError};
 use crate::script::{Script, jitter};
 use crate::task::{Aabb, Check, Outcome, Task, load_model};
 use crate::testset::TestPair;
@@ -110,28 +112,60 @@ impl Task for NotebookTask {
         Ok(sim)
     }
 
-    /// A collection start: a third of episodes begin open on the floor (dragged a little), a
-    /// third with the notebook already laid open on the table, a third part of the way to
-    /// closed, so that the random policy's data reaches the table and the closed notebook.
+    /// A collection start drawn independently of the test pairs' pick-lay-close script: the
+    /// notebook at rest at a random pose, lying on the table (half of the starts) or on the
+    /// floor clear of the table and the obstacles, at a random yaw; cover A face up with the
+    /// hinge at a random angle (half), or face down with cover B open or shut under it; the
+    /// gripper holding cover A's grasp point. Then settled by simulation (a hinge left part-way
+    /// falls open or shut).
     fn reset(&self, seed: u64) -> Result<(PhysicsState, Scene)> {
         let mut sim = self.start(seed)?;
+        let scene = sim.scene()?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x005e_ed0f_da7a);
-        drag_script(&mut rng).play("collection start", &mut sim, usize::MAX)?;
-        let mode = rng.random_range(0..3);
-        if mode > 0 {
-            let waypoints = pick_lay_close(sim.observe().gripper, &mut rng);
-            let keep = if mode == 1 {
-                6
+        let on_table = rng.random_bool(0.5);
+        let (surface, [[x0, x1], [y0, y1]]) = if on_table {
+            (TABLE_TOP, [[0.38, 0.72], [-0.22, 0.22]])
+        } else {
+            (0.0, [[-0.3, 0.2], [-0.3, 0.3]])
+        };
+        let mut draws = 0;
+        loop {
+            let yaw = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            // Face down, cover B would fold into the surface: it lies open or shut under A.
+            let face_down = rng.random_bool(0.5);
+            let hinge = match face_down {
+                false => rng.random_range(CLOSED..=0.0),
+                true if rng.random_bool(0.5) => CLOSED,
+                true => 0.0,
+            };
+            let lift = if face_down && hinge == CLOSED {
+                2.0
             } else {
-                rng.random_range(7..=10)
+                0.0
             };
-            let script = Script {
-                waypoints: waypoints[..keep].to_vec(),
-                settle: 10,
-            };
-            script.play("collection start", &mut sim, usize::MAX)?;
+            let centre = [
+                rng.random_range(x0..=x1),
+                rng.random_range(y0..=y1),
+                surface + (1.0 + lift) * COVER_HALF_THICKNESS,
+            ];
+            place_notebook(&mut sim, centre, yaw, face_down, hinge)?;
+            if on_table || self.clear_of_solids(&sim, &scene) {
+                break;
+            }
+            draws += 1;
+            if draws == 1000 {
+                return Err(TaskError::Script {
+                    name: format!("collection start {seed}"),
+                    problem: "no pose on the floor clear of the obstacles in 1000 draws".into(),
+                });
+            }
         }
-        Ok((sim.state(), sim.scene()?))
+        Script {
+            waypoints: Vec::new(),
+            settle: 25,
+        }
+        .play("collection start", &mut sim, usize::MAX)?;
+        Ok((sim.state(), scene))
     }
 
     fn outcome(
@@ -208,6 +242,65 @@ impl Task for NotebookTask {
             })
             .collect()
     }
+}
+
+impl NotebookTask {
+    /// Whether both covers of the notebook in `sim` lie inside the workspace's x–y extent and at
+    /// least 2 cm from every solid of `scene` but the floor.
+    fn clear_of_solids(&self, sim: &Simulator, scene: &Scene) -> bool {
+        let solids = scene
+            .shapes()
+            .iter()
+            .filter(|s| !matches!(s, Shape::Plane { .. }));
+        let area = self.workspace();
+        cover_points(&sim.observe().keypoints).all(|p| {
+            (0..2).all(|c| (area.min[c]..=area.max[c]).contains(&p[c]))
+                && solids.clone().all(|s| s.distance(p) >= 0.02)
+        })
+    }
+}
+
+/// Half the thickness of a cover, metres.
+const COVER_HALF_THICKNESS: f64 = 0.004;
+
+/// Puts cover A's centre at `centre`, turned by `yaw` about z and, if `face_down`, flipped
+/// over about its own x axis (outer edge to spine), the hinge at `hinge` and the gripper at
+/// cover A's grasp point (the middle of its outer edge, on that axis), all at rest.
+fn place_notebook(
+    sim: &mut Simulator,
+    centre: [f64; 3],
+    yaw: f64,
+    face_down: bool,
+    hinge: f64,
+) -> Result<()> {
+    let (c, s) = ((yaw / 2.0).cos(), (yaw / 2.0).sin());
+    // The yaw alone, or the yaw after a half turn about x.
+    let quaternion = if face_down {
+        [0.0, c, s, 0.0]
+    } else {
+        [c, 0.0, 0.0, s]
+    };
+    sim.set_free_joint("notebook", centre, quaternion)?;
+    sim.set_joint_position("spine", hinge)?;
+    let grasp = [
+        centre[0] - 0.07 * yaw.cos(),
+        centre[1] - 0.07 * yaw.sin(),
+        centre[2],
+    ];
+    sim.place_gripper(grasp)?;
+    Ok(())
+}
+
+/// A 4 × 4 grid of points on each cover, spanned by its four corner keypoints.
+fn cover_points(keypoints: &[[f64; 3]]) -> impl Iterator<Item = [f64; 3]> + '_ {
+    let lerp = |a: [f64; 3], b: [f64; 3], t: f64| std::array::from_fn(|c| a[c] + t * (b[c] - a[c]));
+    [0, 5].into_iter().flat_map(move |first| {
+        let [a, b, c, d] = std::array::from_fn(|i| keypoints[first + i]);
+        (0..16).map(move |i| {
+            let (s, t) = ((i % 4) as f64 / 3.0, (i / 4) as f64 / 3.0);
+            lerp(lerp(a, b, s), lerp(d, c, s), t)
+        })
+    })
 }
 
 /// A start script: the notebook dragged by up to 8 cm on the floor, then left to rest.

@@ -73,16 +73,15 @@ fn each_seed_places_the_obstacles_clear_of_the_notebook_and_the_table() {
 }
 
 #[test]
-fn collection_starts_include_the_notebook_on_the_table() {
+fn collection_starts_lie_at_rest_on_the_table_or_the_floor_open_and_closed() {
     let task = NotebookTask::new().unwrap();
-    let mut on_table = 0;
-    let mut on_floor = 0;
-    for seed in 0..9 {
-        let (state, _) = task.reset(seed).unwrap();
+    let (mut on_table, mut on_floor, mut open, mut closed) = (0, 0, 0, 0);
+    for seed in 0..16 {
+        let (state, scene) = task.reset(seed).unwrap();
         let mut sim = Simulator::new(task.model()).unwrap();
         sim.restore(&state).unwrap();
-        let lowest = sim
-            .observe()
+        let before = sim.observe();
+        let lowest = before
             .keypoints
             .iter()
             .map(|k| k[2])
@@ -92,10 +91,28 @@ fn collection_starts_include_the_notebook_on_the_table() {
         } else if lowest < 0.05 {
             on_floor += 1;
         }
+        let hinge = sim.joint_position("spine").unwrap();
+        if hinge > -0.3 {
+            open += 1;
+        } else if hinge < -2.8 {
+            closed += 1;
+        }
+        // Nothing inside a solid, and at rest: ten more still steps hardly move it.
+        for k in &before.keypoints {
+            assert!(scene.distance(*k) > -0.002, "seed {seed}: {k:?} in a solid");
+        }
+        for _ in 0..10 {
+            sim.step([0.0; 3]).unwrap();
+        }
+        let moved = distance_cm(
+            &sim.observe().stacked_keypoints(),
+            &before.stacked_keypoints(),
+        );
+        assert!(moved < 0.5, "seed {seed}: moved {moved} cm while still");
         assert_eq!(task.reset(seed).unwrap().0, state, "seed {seed} repeats");
     }
     assert!(
-        on_table >= 3 && on_floor >= 2,
-        "{on_table} on the table, {on_floor} on the floor"
+        on_table >= 4 && on_floor >= 4 && open >= 3 && closed >= 3,
+        "{on_table} on the table, {on_floor} on the floor, {open} open, {closed} closed"
     );
 }
