@@ -28,6 +28,12 @@ pub struct PlannerConfig {
     pub generator: GeneratorConfig,
     /// Control steps between regenerations of the chain (paper: 10).
     pub regenerate_every: usize,
+    /// Progress towards the goal between regenerations (stacked distance, metres) below which
+    /// the level loop is made to go one level finer than before, for the rest of the episode;
+    /// 0 = never (the paper's adaptive resolution alone). See [`GeneratorSource`].
+    ///
+    /// [`GeneratorSource`]: crate::GeneratorSource
+    pub stall_progress: f64,
     /// The oracle's most subgoals a chain (the finest level's 16 after o_cur).
     pub oracle_subgoals: usize,
 }
@@ -43,6 +49,7 @@ impl Default for PlannerConfig {
             },
             generator: GeneratorConfig::default(),
             regenerate_every: 10,
+            stall_progress: 0.0,
             oracle_subgoals: 16,
         }
     }
@@ -59,6 +66,12 @@ impl PlannerConfig {
         self.mppi.validate()?;
         self.reach.validate()?;
         self.generator.validate()?;
+        if !(self.stall_progress.is_finite() && self.stall_progress >= 0.0) {
+            return Err(Error::Config(format!(
+                "stall_progress must be a distance of 0 or more, got {}",
+                self.stall_progress
+            )));
+        }
         if self.regenerate_every == 0 || self.oracle_subgoals == 0 {
             return Err(Error::Config(
                 "regenerate_every and oracle_subgoals must be at least 1".into(),

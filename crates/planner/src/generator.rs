@@ -143,16 +143,33 @@ impl SubgoalGenerator {
         scene: Option<&[f32]>,
         seed: u64,
     ) -> Result<Generated> {
+        self.generate_at_least(o_cur, o_goal, scene, seed, 0)
+    }
+
+    /// [`generate`](Self::generate), not stopping before level `min_level` (nor before the
+    /// resolution says so): for a caller that has seen d̂ call reachable what was not reached.
+    pub fn generate_at_least(
+        &self,
+        o_cur: &[f32],
+        o_goal: &[f32],
+        scene: Option<&[f32]>,
+        seed: u64,
+        min_level: usize,
+    ) -> Result<Generated> {
+        let stops = |level: usize, segments: &[f64], finest: usize| {
+            level >= finest
+                || (level >= min_level
+                    && self
+                        .config
+                        .resolution
+                        .stops(level, largest(segments), self.horizon, finest))
+        };
         let mut chain = vec![o_cur.to_vec(), o_goal.to_vec()];
         let mut segments =
             segment_distances(self.reach.as_ref(), std::slice::from_ref(&chain))?.remove(0);
         let hierarchy = self.sampler.hierarchy();
         let finest = hierarchy.len().saturating_sub(1);
-        if self
-            .config
-            .resolution
-            .stops(0, largest(&segments), self.horizon, finest)
-        {
+        if stops(0, &segments, finest) {
             return Ok(Generated {
                 chain,
                 level: 0,
@@ -199,11 +216,7 @@ impl SubgoalGenerator {
                 )));
             };
             (chain, segments) = (kept_chain, kept_segments);
-            if self
-                .config
-                .resolution
-                .stops(level, largest(&segments), self.horizon, finest)
-            {
+            if stops(level, &segments, finest) {
                 break;
             }
         }

@@ -105,7 +105,7 @@ impl Method {
                     config.generator.clone(),
                     config.horizon(),
                 )?;
-                Box::new(GeneratorSource::new(generator))
+                Box::new(GeneratorSource::new(generator, config.stall_progress))
             }
         };
         Ok(Box::new(SubgoalPlanner::new(

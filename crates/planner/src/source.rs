@@ -22,17 +22,28 @@ pub trait SubgoalSource {
 }
 
 /// The level loop towards the episode's goal.
+///
+/// With a positive `stall_progress`, a regeneration that finds the object less than that much
+/// nearer the goal (stacked distance, metres) than at the previous one raises, for the rest of
+/// the episode, the coarsest level the loop may stop at to one finer than the previous chain's:
+/// d̂ called reachable what the tracker did not reach.
 pub struct GeneratorSource {
     generator: SubgoalGenerator,
+    stall_progress: f64,
     goal: Vec<f64>,
+    min_level: usize,
+    previous: Option<(f64, usize)>,
 }
 
 impl GeneratorSource {
-    /// Chains from `generator`.
-    pub fn new(generator: SubgoalGenerator) -> Self {
+    /// Chains from `generator`; `stall_progress` (metres, 0 = never) as above.
+    pub fn new(generator: SubgoalGenerator, stall_progress: f64) -> Self {
         Self {
             generator,
+            stall_progress,
             goal: Vec::new(),
+            min_level: 0,
+            previous: None,
         }
     }
 }
@@ -40,14 +51,27 @@ impl GeneratorSource {
 impl SubgoalSource for GeneratorSource {
     fn reset(&mut self, episode: &Episode) -> Result<()> {
         self.goal = episode.goal.clone();
+        self.min_level = 0;
+        self.previous = None;
         Ok(())
     }
 
     fn generate(&mut self, observed: &[f64], seed: u64) -> Result<Generation> {
         let began = Instant::now();
-        let generated =
-            self.generator
-                .generate(&to_f32(observed), &to_f32(&self.goal), None, seed)?;
+        let distance = stacked_distance(observed, &self.goal);
+        if let Some((before, level)) = self.previous
+            && before - distance < self.stall_progress
+        {
+            self.min_level = self.min_level.max(level + 1);
+        }
+        let generated = self.generator.generate_at_least(
+            &to_f32(observed),
+            &to_f32(&self.goal),
+            None,
+            seed,
+            self.min_level,
+        )?;
+        self.previous = Some((distance, generated.level));
         let mut chain: Vec<Vec<f64>> = generated.chain[1..]
             .iter()
             .map(|s| s.iter().map(|&v| f64::from(v)).collect())

@@ -9,7 +9,7 @@ use crate::Proportional;
 use subdiff_mppi::{GoalSetConfig, MppiConfig, ReachRule, stacked_distance};
 use subdiff_planner::{
     ChainTracker, GeneratorConfig, GeneratorSource, Method, Models, MppiPlanner, PlannerConfig,
-    StraightLine, SubgoalGenerator, SubgoalPlanner,
+    StraightLine, SubgoalGenerator, SubgoalPlanner, SubgoalSource,
 };
 use subdiff_tasks::{Episode, EpisodeRecord, RopeTask, Task, TestSet, run_episode};
 
@@ -46,7 +46,7 @@ fn straight_line_planner(task: &RopeTask) -> SubgoalPlanner {
     .unwrap();
     SubgoalPlanner::new(
         "straight-line",
-        Box::new(GeneratorSource::new(generator)),
+        Box::new(GeneratorSource::new(generator, 0.0)),
         tracker,
         10,
     )
@@ -184,4 +184,34 @@ fn methods_parse_by_name_and_say_what_they_miss() {
             .planner(task.model(), &bad, &Models::default(), 1)
             .is_err()
     );
+}
+
+#[test]
+fn a_regeneration_without_progress_goes_one_level_finer_for_the_rest_of_the_episode() {
+    let task = RopeTask::new().unwrap();
+    let episode = episode(&task, 5);
+    let levels = |stall_progress: f64| {
+        // One d̂ step a metre: the goal always looks within reach of H = 6.
+        let generator = SubgoalGenerator::new(
+            Box::new(StraightLine::new(vec![2, 3, 5, 9])),
+            Arc::new(Proportional(1.0)),
+            GeneratorConfig::default(),
+            6.0,
+        )
+        .unwrap();
+        let mut source = GeneratorSource::new(generator, stall_progress);
+        source.reset(&episode).unwrap();
+        let away = |by: f64| episode.goal.iter().map(|g| g + by).collect::<Vec<_>>();
+        // Still, still, 55 cm nearer, then still three times.
+        let mut levels: Vec<usize> = [0.2, 0.2, 0.1, 0.1, 0.1, 0.1]
+            .into_iter()
+            .map(|by| source.generate(&away(by), 0).unwrap().level)
+            .collect();
+        // A new episode starts from the adaptive loop again.
+        source.reset(&episode).unwrap();
+        levels.push(source.generate(&away(0.1), 0).unwrap().level);
+        levels
+    };
+    assert_eq!(levels(0.0), [0; 7]);
+    assert_eq!(levels(0.01), [0, 1, 1, 2, 3, 3, 0]);
 }
