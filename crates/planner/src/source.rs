@@ -60,6 +60,7 @@ impl SubgoalSource for GeneratorSource {
         let began = Instant::now();
         let distance = stacked_distance(observed, &self.goal);
         if let Some((before, level)) = self.previous
+            && self.stall_progress > 0.0
             && before - distance < self.stall_progress
         {
             self.min_level = self.min_level.max(level + 1);

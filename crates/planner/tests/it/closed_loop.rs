@@ -202,8 +202,8 @@ fn a_regeneration_without_progress_goes_one_level_finer_for_the_rest_of_the_epis
         let mut source = GeneratorSource::new(generator, stall_progress);
         source.reset(&episode).unwrap();
         let away = |by: f64| episode.goal.iter().map(|g| g + by).collect::<Vec<_>>();
-        // Still, still, 55 cm nearer, then still three times.
-        let mut levels: Vec<usize> = [0.2, 0.2, 0.1, 0.1, 0.1, 0.1]
+        // Still, still, 55 cm nearer, still three times, then 55 cm further.
+        let mut levels: Vec<usize> = [0.2, 0.2, 0.1, 0.1, 0.1, 0.1, 0.2]
             .into_iter()
             .map(|by| source.generate(&away(by), 0).unwrap().level)
             .collect();
@@ -212,6 +212,6 @@ fn a_regeneration_without_progress_goes_one_level_finer_for_the_rest_of_the_epis
         levels.push(source.generate(&away(0.1), 0).unwrap().level);
         levels
     };
-    assert_eq!(levels(0.0), [0; 7]);
-    assert_eq!(levels(0.01), [0, 1, 1, 2, 3, 3, 0]);
+    assert_eq!(levels(0.0), [0; 8]);
+    assert_eq!(levels(0.01), [0, 1, 1, 2, 3, 3, 3, 0]);
 }
