@@ -4,10 +4,10 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use subdiff_planner::{Method, Models, PlannerConfig};
+use subdiff_planner::{Method, Models};
 use subdiff_tasks::{RopeTask, Task, TestSet, run_episode};
 
-use crate::eval::shipped_models;
+use crate::eval::{planner_config, shipped_models};
 use crate::{episode_plot, report};
 
 /// Options of `subdiff demo`.
@@ -19,6 +19,9 @@ pub struct DemoArgs {
     /// The method (as in `eval`).
     #[arg(long, default_value = "subgoal-diffuser")]
     method: Method,
+    /// The planner config (default: assets/configs/planner.toml).
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// The trained models (default: assets/checkpoints/rope).
     #[arg(long)]
     models: Option<PathBuf>,
@@ -60,9 +63,8 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         .unwrap_or_else(|| shipped_models("rope"));
     let models = Models::load(&dir, args.method)
         .with_context(|| format!("loading the models of {}", args.method))?;
-    let mut planner =
-        args.method
-            .planner(model, &PlannerConfig::default(), &models, args.threads)?;
+    let config = planner_config(args.config.as_deref())?;
+    let mut planner = args.method.planner(model, &config, &models, args.threads)?;
     let record = run_episode(&task, planner.as_mut(), &task.episode(pair)?, args.steps)?;
     for (t, d) in record.distances_cm.iter().enumerate().step_by(25) {
         // The step planned at t (the last one for the final state).

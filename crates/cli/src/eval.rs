@@ -20,7 +20,9 @@ pub struct EvalArgs {
     /// oracle (the same tracker with straight-line or goal-script subgoals).
     #[arg(long, default_value = "mppi")]
     method: Method,
-    /// The planner config (TOML; default: the library's defaults, the paper's values).
+    /// The planner config (TOML; default: assets/configs/planner.toml, the tracker settings
+    /// chosen on the rope validation set; an empty file gives the library's defaults, the
+    /// paper's values).
     #[arg(long)]
     config: Option<PathBuf>,
     /// The trained models, a folder holding `diffuser/` and `reachability/` (default:
@@ -68,16 +70,21 @@ pub fn shipped_models(task: &str) -> PathBuf {
     subdiff_tasks::assets_dir().join("checkpoints").join(task)
 }
 
+/// The planner config at `path`, or the project's chosen one (`assets/configs/planner.toml`).
+pub fn planner_config(path: Option<&Path>) -> Result<PlannerConfig> {
+    let chosen = subdiff_tasks::assets_dir()
+        .join("configs")
+        .join("planner.toml");
+    Ok(PlannerConfig::read(path.unwrap_or(&chosen))?)
+}
+
 /// Runs the evaluation and writes `results.json`, `distances.csv` and `plot.svg` (plus each
 /// episode and its plot in `episodes/`, from which an interrupted run resumes).
 pub fn run(args: &EvalArgs) -> Result<()> {
     anyhow::ensure!(!args.seeds.is_empty(), "--seeds needs at least one seed");
     let task = task_by_name(&args.task)?;
     let set = read_pairs(task.as_ref(), args.pairs.as_deref(), &args.only)?;
-    let config = match &args.config {
-        Some(path) => PlannerConfig::read(path)?,
-        None => PlannerConfig::default(),
-    };
+    let config = planner_config(args.config.as_deref())?;
     let models_dir = args
         .models
         .clone()
