@@ -72,8 +72,9 @@ pub use error::{DiffusionError, Result};
 pub use interpolation::{even_positions, interpolation_matrix};
 pub use model::{DiffuserConfig, LevelQuery, Normalization, SubgoalDiffuser};
 pub use process::{
-    Conditioned, Denoiser, Prediction, Sampler, denoising_loss, gaussian, inpaint, q_sample, sample,
+    Conditioned, Denoiser, LossWeighting, Prediction, Sampler, denoising_loss, gaussian, inpaint,
+    q_sample, sample,
 };
 pub use schedule::{NoiseSchedule, ScheduleConfig};
-pub use train::{DiffusionTrainer, KIND, TrainConfig, export};
+pub use train::{DiffusionTrainer, KIND, LrSchedule, TrainConfig, export};
 pub use unet::{TemporalUnet, UnetConfig, resample, sinusoidal_embedding};

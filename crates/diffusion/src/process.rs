@@ -32,6 +32,36 @@ pub enum Prediction {
     Sample,
 }
 
+/// How the denoising loss weighs the noise levels of a batch.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LossWeighting {
+    /// Every sampled level alike (DDPM's simple loss).
+    #[default]
+    Uniform,
+    /// Min-SNR-γ (Hang et al., 2023): each level's loss weighted as the x₀ loss times
+    /// min(SNR_k, γ), SNR_k = ᾱ_k / (1 − ᾱ_k), so that the nearly clean levels do not dominate
+    /// (the weight is min(SNR_k, γ) for x₀-prediction and min(SNR_k, γ) / SNR_k for ε).
+    MinSnr(f64),
+}
+
+impl LossWeighting {
+    /// The weight of noise level `k` (1-based) for a network predicting `prediction`.
+    pub fn weight(self, schedule: &NoiseSchedule, k: usize, prediction: Prediction) -> f64 {
+        match self {
+            Self::Uniform => 1.0,
+            Self::MinSnr(gamma) => {
+                let a_bar = schedule.alphas_cumprod[k - 1];
+                let snr = a_bar / (1.0 - a_bar).max(1e-12);
+                match prediction {
+                    Prediction::Sample => snr.min(gamma),
+                    Prediction::Epsilon => snr.min(gamma) / snr.max(1e-12),
+                }
+            }
+        }
+    }
+}
+
 /// The U-Net with its conditioning for a batch: global `[B, G]`, local `[B, C_l, M]` (or
 /// none), as a [`Denoiser`].
 pub struct Conditioned<'a> {
@@ -89,14 +119,15 @@ pub fn q_sample(
 }
 
 /// The simplified DDPM loss ‖ε − ε̂‖² (or ‖x₀ − x̂₀‖² for [`Prediction::Sample`]), averaged
-/// over the chains' inner positions (the inpainted ends carry no noise to predict). `x0`
-/// `[B, D, M]`, `k` per chain.
+/// over the chains' inner positions (the inpainted ends carry no noise to predict), each
+/// chain's share weighted by `weighting` at its level. `x0` `[B, D, M]`, `k` per chain.
 pub fn denoising_loss(
     net: &impl Denoiser,
     schedule: &NoiseSchedule,
     x0: &Tensor,
     k: &[usize],
     prediction: Prediction,
+    weighting: LossWeighting,
     rng: &mut ChaCha8Rng,
 ) -> Result<Tensor> {
     let (_, _, m) = x0.dims3()?;
@@ -117,8 +148,16 @@ pub fn denoising_loss(
         Prediction::Epsilon => noise,
         Prediction::Sample => x0.clone(),
     };
-    let error = (predicted - target)?.narrow(2, 1, m - 2)?;
-    Ok(error.sqr()?.mean_all()?)
+    let squared = (predicted - target)?.narrow(2, 1, m - 2)?.sqr()?;
+    if weighting == LossWeighting::Uniform {
+        return Ok(squared.mean_all()?);
+    }
+    let weights: Vec<f32> = k
+        .iter()
+        .map(|&k| weighting.weight(schedule, k, prediction) as f32)
+        .collect();
+    let weights = Tensor::from_vec(weights, k.len(), x0.device())?;
+    Ok((squared.mean((1, 2))? * weights)?.mean_all()?)
 }
 
 /// Which reverse process to run.

@@ -16,7 +16,7 @@ use crate::data::level_batch;
 use crate::error::{DiffusionError, Result};
 use crate::interpolation::even_positions;
 use crate::model::{DiffuserConfig, Normalization, SubgoalDiffuser};
-use crate::process::denoising_loss;
+use crate::process::{LossWeighting, denoising_loss};
 
 /// The checkpoint kind.
 pub const KIND: &str = "subgoal-diffuser";
@@ -35,8 +35,40 @@ pub struct TrainConfig {
     pub steps: usize,
     /// The EMA's decay per step (0.995).
     pub ema_decay: f64,
+    /// EMA warm-up: at step t the decay is min(`ema_decay`, (1 + t) / (10 + t)), so the
+    /// average forgets its random initialisation within the first hundred steps (off: the
+    /// decay is `ema_decay` from the first step).
+    pub ema_warmup: bool,
+    /// The learning rate over the run (constant: the optimiser's).
+    pub lr_schedule: LrSchedule,
+    /// How the loss weighs the noise levels.
+    pub loss_weighting: LossWeighting,
     /// Seed of the initialisation and of the batches.
     pub seed: u64,
+}
+
+/// The learning rate over a run of `steps` steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LrSchedule {
+    /// The optimiser's learning rate throughout.
+    #[default]
+    Constant,
+    /// Cosine decay from the optimiser's learning rate to 0 at the last step.
+    Cosine,
+}
+
+impl LrSchedule {
+    /// The learning rate's factor at step `step` (0-based) of `steps`.
+    pub fn factor(self, step: u64, steps: usize) -> f64 {
+        match self {
+            Self::Constant => 1.0,
+            Self::Cosine => {
+                let progress = (step as f64 / steps.max(1) as f64).min(1.0);
+                0.5 * (1.0 + (std::f64::consts::PI * progress).cos())
+            }
+        }
+    }
 }
 
 impl Default for TrainConfig {
@@ -50,6 +82,9 @@ impl Default for TrainConfig {
             batch_size: 32,
             steps: 20_000,
             ema_decay: 0.995,
+            ema_warmup: false,
+            lr_schedule: LrSchedule::Constant,
+            loss_weighting: LossWeighting::Uniform,
             seed: 0,
         }
     }
@@ -167,11 +202,24 @@ impl<'a> DiffusionTrainer<'a> {
             &batch.target,
             &k,
             self.config.model.prediction,
+            self.config.loss_weighting,
             &mut rng,
         )?;
+        let step = self.optimizer.steps();
+        if self.config.lr_schedule != LrSchedule::Constant {
+            let factor = self.config.lr_schedule.factor(step, self.config.steps);
+            self.optimizer
+                .set_learning_rate(self.config.optimizer.learning_rate * factor);
+        }
         self.optimizer
             .step(self.model.unet().params(), &loss.backward()?)?;
-        let decay = self.config.ema_decay;
+        let decay = if self.config.ema_warmup {
+            self.config
+                .ema_decay
+                .min((1.0 + step as f64) / (10.0 + step as f64))
+        } else {
+            self.config.ema_decay
+        };
         for (name, var) in self.model.unet().params().vars() {
             let average = self.ema.get_mut(name).expect("an average per parameter");
             // Detached: an average computed from the variable would carry the op graph back

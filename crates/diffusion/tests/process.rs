@@ -5,8 +5,8 @@ use candle_core::{Device, Tensor};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use subdiff_diffusion::{
-    Conditioned, NoiseSchedule, Prediction, Sampler, ScheduleConfig, TemporalUnet, UnetConfig,
-    denoising_loss, sample,
+    Conditioned, LossWeighting, LrSchedule, NoiseSchedule, Prediction, Sampler, ScheduleConfig,
+    TemporalUnet, UnetConfig, denoising_loss, sample,
 };
 use subdiff_nn::{AdamW, AdamWConfig, Params};
 
@@ -146,7 +146,16 @@ fn training_reduces_the_loss(prediction: Prediction) {
             global: &global,
             local: None,
         };
-        let loss = denoising_loss(&net, &schedule, &x0, &k, prediction, &mut rng).unwrap();
+        let loss = denoising_loss(
+            &net,
+            &schedule,
+            &x0,
+            &k,
+            prediction,
+            LossWeighting::Uniform,
+            &mut rng,
+        )
+        .unwrap();
         losses.push(loss.to_scalar::<f32>().unwrap());
         adam.step(unet.params(), &loss.backward().unwrap()).unwrap();
     }
@@ -154,4 +163,74 @@ fn training_reduces_the_loss(prediction: Prediction) {
     let (first, last) = (mean(&losses[..30]), mean(&losses[270..]));
     assert!(last < 0.7 * first, "{prediction:?}: loss {first} -> {last}");
     assert!(losses.iter().all(|l| l.is_finite()));
+}
+
+#[test]
+fn min_snr_weights_cap_the_clean_levels_and_cosine_decays_to_zero() {
+    let schedule = NoiseSchedule::cosine(&ScheduleConfig::default());
+    let weight = |k, p| LossWeighting::MinSnr(5.0).weight(&schedule, k, p);
+    // x₀-prediction: γ at the nearly clean levels, the SNR (below γ, towards 0) at the noisiest.
+    assert_eq!(weight(1, Prediction::Sample), 5.0);
+    assert!(weight(100, Prediction::Sample) < 1e-3);
+    // ε-prediction: γ / SNR below 1 where the SNR exceeds γ, 1 where it does not.
+    assert!(weight(1, Prediction::Epsilon) < 0.01);
+    assert_eq!(weight(100, Prediction::Epsilon), 1.0);
+    for k in 1..=100 {
+        assert_eq!(
+            LossWeighting::Uniform.weight(&schedule, k, Prediction::Sample),
+            1.0
+        );
+    }
+    let cosine = |step| LrSchedule::Cosine.factor(step, 100);
+    assert_eq!(cosine(0), 1.0);
+    assert!((cosine(50) - 0.5).abs() < 1e-12);
+    assert!(cosine(100).abs() < 1e-12 && cosine(150).abs() < 1e-12);
+    assert!((1..100).all(|t| cosine(t) < cosine(t - 1)));
+    assert_eq!(LrSchedule::Constant.factor(70, 100), 1.0);
+}
+
+#[test]
+fn a_weighted_loss_weighs_each_chain_by_its_level() {
+    let device = Device::Cpu;
+    let unet = TemporalUnet::new(&toy_config(), Params::new(3, &device)).unwrap();
+    let schedule = NoiseSchedule::cosine(&ScheduleConfig {
+        steps: 20,
+        ..Default::default()
+    });
+    let (x0, global) = chains(2, &device);
+    let net = Conditioned {
+        unet: &unet,
+        global: &global,
+        local: None,
+    };
+    let loss = |k: &[usize], weighting| {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        denoising_loss(
+            &net,
+            &schedule,
+            &x0,
+            k,
+            Prediction::Sample,
+            weighting,
+            &mut rng,
+        )
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap()
+    };
+    // At a middle level alone (SNR about 1, under γ), min-SNR scales the uniform loss by
+    // that level's SNR.
+    let snr = {
+        let a = schedule.alphas_cumprod[9];
+        (a / (1.0 - a)) as f32
+    };
+    let (uniform, weighted) = (
+        loss(&[10, 10], LossWeighting::Uniform),
+        loss(&[10, 10], LossWeighting::MinSnr(5.0)),
+    );
+    assert!(snr > 0.2 && snr < 5.0, "SNR {snr}");
+    assert!(
+        (weighted - snr * uniform).abs() <= 1e-4 * uniform,
+        "{weighted} vs {snr} × {uniform}"
+    );
 }

@@ -46,6 +46,7 @@ fn config(coarse_to_fine: bool) -> TrainConfig {
         steps: 4000,
         ema_decay: 0.99,
         seed: 4,
+        ..TrainConfig::default()
     }
 }
 

@@ -93,6 +93,11 @@ impl AdamW {
         self.step
     }
 
+    /// Sets the learning rate of the next steps (a schedule's value for the coming step).
+    pub fn set_learning_rate(&mut self, learning_rate: f64) {
+        self.config.learning_rate = learning_rate;
+    }
+
     /// The moments as named tensors (`<name>.m`, `<name>.v`) for a checkpoint.
     pub fn state(&self) -> Vec<(String, Tensor)> {
         self.moments
