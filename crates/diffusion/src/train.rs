@@ -206,11 +206,10 @@ impl<'a> DiffusionTrainer<'a> {
             &mut rng,
         )?;
         let step = self.optimizer.steps();
-        if self.config.lr_schedule != LrSchedule::Constant {
-            let factor = self.config.lr_schedule.factor(step, self.config.steps);
-            self.optimizer
-                .set_learning_rate(self.config.optimizer.learning_rate * factor);
-        }
+        // (A constant schedule's factor is exactly 1: the rate is the optimiser's, bit for bit.)
+        let factor = self.config.lr_schedule.factor(step, self.config.steps);
+        self.optimizer
+            .set_learning_rate(self.config.optimizer.learning_rate * factor);
         self.optimizer
             .step(self.model.unet().params(), &loss.backward()?)?;
         let decay = if self.config.ema_warmup {

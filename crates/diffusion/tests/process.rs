@@ -23,6 +23,16 @@ fn toy_config() -> UnetConfig {
 }
 
 /// Chains of 5 points from (−1, 0) to (1, 0) bowing above (y > 0) or below, `[B, 2, 5]`.
+/// The toy U-Net (seeded) and a 20-step cosine schedule.
+fn toy_net(device: &Device) -> (TemporalUnet, NoiseSchedule) {
+    let unet = TemporalUnet::new(&toy_config(), Params::new(3, device)).unwrap();
+    let schedule = NoiseSchedule::cosine(&ScheduleConfig {
+        steps: 20,
+        ..Default::default()
+    });
+    (unet, schedule)
+}
+
 fn chains(batch: usize, device: &Device) -> (Tensor, Tensor) {
     let mut data = Vec::new();
     let mut global = Vec::new();
@@ -123,11 +133,7 @@ fn training_reduces_the_denoising_loss() {
 
 fn training_reduces_the_loss(prediction: Prediction) {
     let device = Device::Cpu;
-    let unet = TemporalUnet::new(&toy_config(), Params::new(3, &device)).unwrap();
-    let schedule = NoiseSchedule::cosine(&ScheduleConfig {
-        steps: 20,
-        ..Default::default()
-    });
+    let (unet, schedule) = toy_net(&device);
     let mut adam = AdamW::new(
         AdamWConfig {
             learning_rate: 2e-3,
@@ -192,11 +198,7 @@ fn min_snr_weights_cap_the_clean_levels_and_cosine_decays_to_zero() {
 #[test]
 fn a_weighted_loss_weighs_each_chain_by_its_level() {
     let device = Device::Cpu;
-    let unet = TemporalUnet::new(&toy_config(), Params::new(3, &device)).unwrap();
-    let schedule = NoiseSchedule::cosine(&ScheduleConfig {
-        steps: 20,
-        ..Default::default()
-    });
+    let (unet, schedule) = toy_net(&device);
     let (x0, global) = chains(2, &device);
     let net = Conditioned {
         unet: &unet,

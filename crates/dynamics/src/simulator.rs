@@ -1,6 +1,7 @@
 //! `Simulator`: one MuJoCo instance stepped one control at a time (an episode's real world).
 
 use mujoco_rs::prelude::{MjData, MjtJoint, MjtObjBase};
+use subdiff_sdf::Pose;
 
 use crate::control::{self, Data};
 use crate::error::{Divergence, DynamicsError, Result};
@@ -82,14 +83,13 @@ impl Simulator {
                 "the gripper moves by controls, not by placement".into(),
             ));
         }
-        let norm = quaternion.iter().map(|q| q * q).sum::<f64>().sqrt();
-        if !(norm > 1e-12 && position.iter().chain(&quaternion).all(|x| x.is_finite())) {
-            return Err(problem(format!(
+        let unit = unit_quaternion(position, quaternion).ok_or_else(|| {
+            problem(format!(
                 "invalid pose for `{body}`: {position:?}, {quaternion:?}"
-            )));
-        }
+            ))
+        })?;
         self.data.mocap_pos_mut()[mocap] = position;
-        self.data.mocap_quat_mut()[mocap] = quaternion.map(|q| q / norm);
+        self.data.mocap_quat_mut()[mocap] = unit;
         self.data.kinematics();
         Ok(())
     }
@@ -113,20 +113,14 @@ impl Simulator {
         position: [f64; 3],
         quaternion: [f64; 4],
     ) -> Result<()> {
-        let norm = quaternion.iter().map(|q| q * q).sum::<f64>().sqrt();
-        if !(norm > 1e-12 && position.iter().chain(&quaternion).all(|x| x.is_finite())) {
-            return Err(self.model_problem(format!(
+        let unit = unit_quaternion(position, quaternion).ok_or_else(|| {
+            self.model_problem(format!(
                 "invalid pose for joint `{joint}`: {position:?}, {quaternion:?}"
-            )));
-        }
+            ))
+        })?;
         let (qpos, dof) = self.joint_address(joint, &[MjtJoint::mjJNT_FREE])?;
         self.data.qpos_mut()[qpos..qpos + 3].copy_from_slice(&position);
-        for (q, value) in self.data.qpos_mut()[qpos + 3..qpos + 7]
-            .iter_mut()
-            .zip(quaternion)
-        {
-            *q = value / norm;
-        }
+        self.data.qpos_mut()[qpos + 3..qpos + 7].copy_from_slice(&unit);
         self.data.qvel_mut()[dof..dof + 6].fill(0.0);
         self.data.kinematics();
         Ok(())
@@ -198,4 +192,13 @@ impl Simulator {
     pub fn raw_mut(&mut self) -> &mut MjData<std::sync::Arc<mujoco_rs::prelude::MjModel>> {
         &mut self.data
     }
+}
+
+/// `quaternion` scaled to unit length; `None` if it is zero or the pose is not finite.
+fn unit_quaternion(position: [f64; 3], quaternion: [f64; 4]) -> Option<[f64; 4]> {
+    let pose = Pose {
+        position,
+        orientation: quaternion,
+    };
+    pose.normalized().map(|p| p.orientation)
 }

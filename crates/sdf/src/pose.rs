@@ -37,7 +37,7 @@ impl Pose {
     }
 
     /// The pose with its quaternion scaled to unit length; `None` if it is zero or not finite.
-    pub(crate) fn normalized(self) -> Option<Self> {
+    pub fn normalized(self) -> Option<Self> {
         let norm = self.orientation.iter().map(|q| q * q).sum::<f64>().sqrt();
         let finite = self
             .position

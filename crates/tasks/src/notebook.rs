@@ -262,6 +262,9 @@ impl NotebookTask {
 
 /// Half the thickness of a cover, metres.
 const COVER_HALF_THICKNESS: f64 = 0.004;
+/// Half the length of a cover across the spine, metres: its grasp point (the connect
+/// equality's anchor) lies this far from its centre, away from the spine.
+const COVER_HALF_LENGTH: f64 = 0.07;
 
 /// Puts cover A's centre at `centre`, turned by `yaw` about z and, if `face_down`, flipped
 /// over about its own x axis (outer edge to spine), the hinge at `hinge` and the gripper at
@@ -283,8 +286,8 @@ fn place_notebook(
     sim.set_free_joint("notebook", centre, quaternion)?;
     sim.set_joint_position("spine", hinge)?;
     let grasp = [
-        centre[0] - 0.07 * yaw.cos(),
-        centre[1] - 0.07 * yaw.sin(),
+        centre[0] - COVER_HALF_LENGTH * yaw.cos(),
+        centre[1] - COVER_HALF_LENGTH * yaw.sin(),
         centre[2],
     ];
     sim.place_gripper(grasp)?;

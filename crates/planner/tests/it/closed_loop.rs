@@ -28,14 +28,19 @@ fn episode(task: &RopeTask, seed: u64) -> Episode {
     episode
 }
 
-fn straight_line_planner(task: &RopeTask) -> SubgoalPlanner {
-    let generator = SubgoalGenerator::new(
+/// The straight line over levels (2, 3, 5, 9), d̂ = `steps_a_metre` × distance, H = 6.
+fn straight_line_generator(steps_a_metre: f64) -> SubgoalGenerator {
+    SubgoalGenerator::new(
         Box::new(StraightLine::new(vec![2, 3, 5, 9])),
-        Arc::new(Proportional(40.0)),
+        Arc::new(Proportional(steps_a_metre)),
         GeneratorConfig::default(),
         6.0,
     )
-    .unwrap();
+    .unwrap()
+}
+
+fn straight_line_planner(task: &RopeTask) -> SubgoalPlanner {
+    let generator = straight_line_generator(40.0);
     let tracker = ChainTracker::new(
         task.model(),
         small_mppi(),
@@ -192,14 +197,7 @@ fn a_regeneration_without_progress_goes_one_level_finer_for_the_rest_of_the_epis
     let episode = episode(&task, 5);
     let levels = |stall_progress: f64| {
         // One d̂ step a metre: the goal always looks within reach of H = 6.
-        let generator = SubgoalGenerator::new(
-            Box::new(StraightLine::new(vec![2, 3, 5, 9])),
-            Arc::new(Proportional(1.0)),
-            GeneratorConfig::default(),
-            6.0,
-        )
-        .unwrap();
-        let mut source = GeneratorSource::new(generator, stall_progress);
+        let mut source = GeneratorSource::new(straight_line_generator(1.0), stall_progress);
         source.reset(&episode).unwrap();
         let away = |by: f64| episode.goal.iter().map(|g| g + by).collect::<Vec<_>>();
         // Still, still, 55 cm nearer, still three times, then 55 cm further.
