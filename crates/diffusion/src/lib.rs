@@ -77,4 +77,4 @@ pub use process::{
 };
 pub use schedule::{NoiseSchedule, ScheduleConfig};
 pub use train::{DiffusionTrainer, KIND, LrSchedule, TrainConfig, export};
-pub use unet::{TemporalUnet, UnetConfig, resample, sinusoidal_embedding};
+pub use unet::{TemporalUnet, UnetConfig};

@@ -277,7 +277,7 @@ impl<'a> DiffusionTrainer<'a> {
                 .iter()
                 .map(|(n, t)| (format!("ema.{n}"), t.clone())),
         );
-        tensors.extend(self.optimizer.state());
+        tensors.extend(self.optimizer.state()?);
         tensors.extend(self.model.normalizer().named_tensors(params.device())?);
         let config = toml::Table::try_from(&self.config).expect("configs serialise");
         Ok(checkpoint::save(dir, KIND, self.steps(), config, &tensors)?)

@@ -4,9 +4,10 @@
 use candle_core::{DType, Device, Tensor};
 use subdiff_diffusion::{
     NoiseSchedule, ScheduleConfig, TemporalUnet, UnetConfig, even_positions, interpolation_matrix,
-    resample,
 };
 use subdiff_nn::Params;
+
+mod reference;
 
 #[test]
 fn the_cosine_schedule_follows_its_formula_and_clips_beta() {
@@ -128,48 +129,82 @@ fn every_length_of_the_hierarchy_keeps_its_shape_and_conditioning_matters() {
     );
 }
 
+/// The largest |a − b| over two tensors of one shape, relative to the largest |b|.
+fn relative_difference(a: &Tensor, b: &Tensor) -> f32 {
+    assert_eq!(a.dims(), b.dims());
+    let a = a.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    let b = b.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    let scale = b.iter().fold(1e-6f32, |m, v| m.max(v.abs()));
+    let worst = a
+        .iter()
+        .zip(&b)
+        .fold(0f32, |m, (a, b)| m.max((a - b).abs()));
+    worst / scale
+}
+
 #[test]
-fn resampling_gradients_accumulate_across_branches_for_any_factor() {
-    // candle's upsample_nearest1d overwrites the gradient of an input feeding two branches,
-    // and interpolate1d has no backward for 5 → 7: the matrix resampling must do both right.
+fn the_fused_network_matches_the_candle_composition_forward_and_backward() {
+    // Batch 19 runs as a full chunk and a partial one; every length of the hierarchy (and 4,
+    // whose coarsest level is 1) goes through its resamplings; the chains come in transposed
+    // (not contiguous); gradients reach every parameter and every input.
+    let config = UnetConfig {
+        local_dim: 4,
+        global_dim: 6,
+        dim: 16,
+        dim_mults: vec![1, 2, 4],
+        ..UnetConfig::default()
+    };
     let device = Device::Cpu;
-    let x = candle_core::Var::from_tensor(
-        &Params::new(1, &device)
-            .uniform("x", &[1, 2, 5], 1.0)
-            .unwrap(),
-    )
-    .unwrap();
-    let w_up = Params::new(2, &device)
-        .uniform("u", &[1, 2, 7], 1.0)
-        .unwrap();
-    let w_direct = Params::new(3, &device)
-        .uniform("d", &[1, 2, 5], 1.0)
-        .unwrap();
-    let loss = ((resample(&x, 7).unwrap() * &w_up)
-        .unwrap()
-        .sum_all()
-        .unwrap()
-        + (x.as_tensor() * &w_direct).unwrap().sum_all().unwrap())
-    .unwrap();
-    let grad = loss.backward().unwrap();
-    let got = grad
-        .get(&x)
-        .unwrap()
-        .flatten_all()
-        .unwrap()
-        .to_vec1::<f32>()
-        .unwrap();
-    // d/dx of Σ w_up · (R x) + Σ w_direct · x = Rᵀ w_up + w_direct, channel by channel.
-    let r = interpolation_matrix(&even_positions(5), &even_positions(7));
-    let up = w_up.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-    let direct = w_direct.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-    for c in 0..2 {
-        for i in 0..5 {
-            let expected: f32 =
-                (0..7).map(|j| r[j * 5 + i] * up[c * 7 + j]).sum::<f32>() + direct[c * 5 + i];
+    let unet = TemporalUnet::new(&config, Params::new(7, &device)).unwrap();
+    for length in [2, 3, 4, 5, 7, 9, 17] {
+        let (x, k, global, local) = inputs(19, length, &config, 40 + length as u64);
+        let x = x
+            .transpose(1, 2)
+            .unwrap()
+            .contiguous()
+            .unwrap()
+            .transpose(1, 2)
+            .unwrap();
+        assert!(!x.is_contiguous());
+        let weights = Params::new(3, &device)
+            .uniform("w", &[19, config.state_dim, length], 1.0)
+            .unwrap();
+        let inputs = [
+            candle_core::Var::from_tensor(&x).unwrap(),
+            candle_core::Var::from_tensor(&global).unwrap(),
+            candle_core::Var::from_tensor(&local).unwrap(),
+        ];
+        let [x, global, local] = inputs.each_ref().map(|v| v.as_tensor().clone());
+        let fused = unet.forward(&x, &k, &global, Some(&local)).unwrap();
+        let composed = reference::forward(&unet, &x, &k, &global, Some(&local));
+        let forward = relative_difference(&fused, &composed);
+        assert!(
+            forward < 1e-5,
+            "length {length}: forward differs by {forward}"
+        );
+        let loss = |y: &Tensor| (y * &weights).unwrap().sum_all().unwrap();
+        // Chains of 2 and 4 reach a coarsest level of one position, where GroupNorm's groups
+        // hold two values and the two summation orders part further.
+        let tolerance = if length <= 4 { 1e-3 } else { 1e-5 };
+        let fused_grads = loss(&fused).backward().unwrap();
+        let composed_grads = loss(&composed).backward().unwrap();
+        let params = unet
+            .params()
+            .vars()
+            .map(|(n, v)| (n.to_string(), v.as_tensor().clone()));
+        let named_inputs = ["x", "global", "local"]
+            .into_iter()
+            .map(String::from)
+            .zip(inputs.iter().map(|v| v.as_tensor().clone()));
+        for (name, tensor) in params.chain(named_inputs) {
+            let (a, b) = (fused_grads.get(&tensor), composed_grads.get(&tensor));
+            let (Some(a), Some(b)) = (a, b) else {
+                panic!("length {length}: no gradient for {name}");
+            };
+            let difference = relative_difference(a, b);
             assert!(
-                (got[c * 5 + i] - expected).abs() < 1e-5,
-                "channel {c}, position {i}"
+                difference < tolerance,
+                "length {length}, {name}: gradients differ by {difference}"
             );
         }
     }

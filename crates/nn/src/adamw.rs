@@ -1,10 +1,13 @@
 //! AdamW (Loshchilov & Hutter) whose moments can be saved and restored, so that a resumed run
 //! continues exactly (candle-nn's optimiser keeps its state private). Weight decay is explicit
-//! (candle-nn's default of 0.01 is a trap).
+//! (candle-nn's default of 0.01 is a trap). Each parameter is updated in place in one pass
+//! (candle's composition of the same update is eight ops, each with its own buffer), with the
+//! f32 arithmetic of that composition, so the two agree bit for bit.
 
+use std::cell::RefCell;
 use std::collections::BTreeMap;
 
-use candle_core::{Tensor, backprop::GradStore};
+use candle_core::{CpuStorage, InplaceOp2, Layout, Tensor, backprop::GradStore};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
@@ -42,7 +45,14 @@ impl Default for AdamWConfig {
 pub struct AdamW {
     config: AdamWConfig,
     step: u64,
-    moments: BTreeMap<String, (Tensor, Tensor)>,
+    moments: BTreeMap<String, Moments>,
+}
+
+/// One parameter's first and second moments, flat, and its shape.
+struct Moments {
+    m: Vec<f32>,
+    v: Vec<f32>,
+    shape: Vec<usize>,
 }
 
 impl AdamW {
@@ -51,12 +61,15 @@ impl AdamW {
         let moments = params
             .vars()
             .map(|(name, var)| {
-                Ok((
-                    name.to_string(),
-                    (var.as_tensor().zeros_like()?, var.as_tensor().zeros_like()?),
-                ))
+                let count = var.as_tensor().elem_count();
+                let moments = Moments {
+                    m: vec![0.0; count],
+                    v: vec![0.0; count],
+                    shape: var.as_tensor().dims().to_vec(),
+                };
+                (name.to_string(), moments)
             })
-            .collect::<Result<_>>()?;
+            .collect();
         Ok(Self {
             config,
             step: 0,
@@ -68,22 +81,30 @@ impl AdamW {
     pub fn step(&mut self, params: &Params, grads: &GradStore) -> Result<()> {
         self.step += 1;
         let c = &self.config;
-        let (b1, b2) = (c.beta1, c.beta2);
-        let correction1 = 1.0 - b1.powi(self.step as i32);
-        let correction2 = 1.0 - b2.powi(self.step as i32);
+        let coefficients = Coefficients {
+            beta1: c.beta1 as f32,
+            one_minus_beta1: (1.0 - c.beta1) as f32,
+            beta2: c.beta2 as f32,
+            one_minus_beta2: (1.0 - c.beta2) as f32,
+            inverse_correction1: (1.0 / (1.0 - c.beta1.powi(self.step as i32))) as f32,
+            inverse_correction2: (1.0 / (1.0 - c.beta2.powi(self.step as i32))) as f32,
+            epsilon: c.epsilon as f32,
+            decay: (1.0 - c.learning_rate * c.weight_decay) as f32,
+            learning_rate: c.learning_rate as f32,
+        };
         for (name, var) in params.vars() {
             let Some(grad) = grads.get(var.as_tensor()) else {
                 continue;
             };
-            let (m, v) = self
+            let moments = self
                 .moments
                 .get_mut(name)
                 .expect("moments for every parameter");
-            *m = ((&*m * b1)? + (grad * (1.0 - b1))?)?;
-            *v = ((&*v * b2)? + (grad.sqr()? * (1.0 - b2))?)?;
-            let update = ((&*m / correction1)? / ((&*v / correction2)?.sqrt()? + c.epsilon)?)?;
-            let decayed = (var.as_tensor() * (1.0 - c.learning_rate * c.weight_decay))?;
-            var.set(&(decayed - (update * c.learning_rate)?)?)?;
+            let update = Update {
+                coefficients,
+                moments: RefCell::new(moments),
+            };
+            var.as_tensor().inplace_op2(&grad.contiguous()?, &update)?;
         }
         Ok(())
     }
@@ -99,16 +120,16 @@ impl AdamW {
     }
 
     /// The moments as named tensors (`<name>.m`, `<name>.v`) for a checkpoint.
-    pub fn state(&self) -> Vec<(String, Tensor)> {
-        self.moments
-            .iter()
-            .flat_map(|(name, (m, v))| {
-                [
-                    (format!("{name}.m"), m.clone()),
-                    (format!("{name}.v"), v.clone()),
-                ]
-            })
-            .collect()
+    pub fn state(&self) -> Result<Vec<(String, Tensor)>> {
+        let device = candle_core::Device::Cpu;
+        let mut state = Vec::with_capacity(2 * self.moments.len());
+        for (name, moments) in &self.moments {
+            for (suffix, values) in [("m", &moments.m), ("v", &moments.v)] {
+                let tensor = Tensor::from_slice(values, moments.shape.as_slice(), &device)?;
+                state.push((format!("{name}.{suffix}"), tensor));
+            }
+        }
+        Ok(state)
     }
 
     /// Restores moments saved by [`AdamW::state`] and the step count.
@@ -117,23 +138,84 @@ impl AdamW {
         step: u64,
         tensors: &BTreeMap<String, Tensor>,
     ) -> std::result::Result<(), String> {
-        for (name, (m, v)) in self.moments.iter_mut() {
-            for (suffix, slot) in [("m", m), ("v", v)] {
+        for (name, moments) in self.moments.iter_mut() {
+            for (suffix, slot) in [("m", &mut moments.m), ("v", &mut moments.v)] {
                 let key = format!("{name}.{suffix}");
                 let saved = tensors
                     .get(&key)
                     .ok_or_else(|| format!("missing optimiser state `{key}`"))?;
-                if saved.dims() != slot.dims() {
+                if saved.dims() != moments.shape.as_slice() {
                     return Err(format!(
                         "optimiser state `{key}` has shape {:?}, expected {:?}",
                         saved.dims(),
-                        slot.dims()
+                        moments.shape
                     ));
                 }
-                *slot = saved.clone();
+                *slot = saved
+                    .flatten_all()
+                    .and_then(|t| t.to_dtype(candle_core::DType::F32))
+                    .and_then(|t| t.to_vec1())
+                    .map_err(|e| format!("optimiser state `{key}`: {e}"))?;
             }
         }
         self.step = step;
+        Ok(())
+    }
+}
+
+/// One step's scalars, in f32 as candle's scalar ops apply them.
+#[derive(Clone, Copy)]
+struct Coefficients {
+    beta1: f32,
+    one_minus_beta1: f32,
+    beta2: f32,
+    one_minus_beta2: f32,
+    inverse_correction1: f32,
+    inverse_correction2: f32,
+    epsilon: f32,
+    decay: f32,
+    learning_rate: f32,
+}
+
+/// The in-place update of one parameter from its gradient, advancing its moments.
+struct Update<'a> {
+    coefficients: Coefficients,
+    moments: RefCell<&'a mut Moments>,
+}
+
+impl InplaceOp2 for Update<'_> {
+    fn name(&self) -> &'static str {
+        "subdiff-adamw"
+    }
+
+    fn cpu_fwd(
+        &self,
+        dst: &mut CpuStorage,
+        dst_layout: &Layout,
+        grad: &CpuStorage,
+        grad_layout: &Layout,
+    ) -> candle_core::Result<()> {
+        let grad = crate::kernel::contiguous_f32(grad, grad_layout, "adamw gradient")?;
+        let CpuStorage::F32(values) = dst else {
+            candle_core::bail!("adamw: expected an f32 parameter");
+        };
+        let Some((start, end)) = dst_layout.contiguous_offsets() else {
+            candle_core::bail!("adamw: expected a contiguous parameter");
+        };
+        let param = &mut values[start..end];
+        let mut moments = self.moments.borrow_mut();
+        let Moments { m, v, .. } = &mut **moments;
+        if grad.len() != param.len() || m.len() != param.len() {
+            candle_core::bail!("adamw: gradient, moments and parameter sizes differ");
+        }
+        let k = self.coefficients;
+        for (((p, &g), m), v) in param.iter_mut().zip(grad).zip(m).zip(v) {
+            *m = *m * k.beta1 + g * k.one_minus_beta1;
+            *v = *v * k.beta2 + (g * g) * k.one_minus_beta2;
+            let update =
+                (*m * k.inverse_correction1) / ((*v * k.inverse_correction2).sqrt() + k.epsilon);
+            *p = *p * k.decay - update * k.learning_rate;
+        }
         Ok(())
     }
 }

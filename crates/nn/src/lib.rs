@@ -8,6 +8,8 @@
 //! - [`checkpoint`]: safetensors + TOML with a format version, written atomically;
 //! - [`mish`] and [`group_norm`]: fused ops (one pass forward, one back), Mish's gradient
 //!   finite for large inputs;
+//! - [`cpu`]: channels-last layer kernels on slices with hand-written backward passes (GEMM,
+//!   convolution, linear, GroupNorm, Mish), for networks run as one op outside the graph;
 //! - [`conv1d`]: a 1-D convolution with correct kernel gradients for batches (candle 0.11's
 //!   CPU `conv1d` gets them wrong when the batch has more than one chain).
 //!
@@ -36,6 +38,7 @@ mod activation;
 mod adamw;
 pub mod checkpoint;
 mod conv;
+pub mod cpu;
 mod error;
 mod kernel;
 mod norm;

@@ -76,7 +76,7 @@ fn a_resumed_optimiser_continues_exactly_and_checkpoints_round_trip() {
         .vars()
         .map(|(n, v)| (n.to_string(), v.as_tensor().clone()))
         .collect();
-    tensors.extend(adam.state());
+    tensors.extend(adam.state().unwrap());
     let mut config_table = toml::Table::new();
     config_table.insert("width".into(), 3.into());
     checkpoint::save(

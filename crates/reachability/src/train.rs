@@ -109,7 +109,7 @@ impl<'a> Trainer<'a> {
             .vars()
             .map(|(n, v)| (n.to_string(), v.as_tensor().clone()))
             .collect();
-        tensors.extend(self.optimizer.state());
+        tensors.extend(self.optimizer.state()?);
         tensors.extend(
             self.model
                 .normalizer()
