@@ -18,6 +18,12 @@ use crate::schedule::NoiseSchedule;
 pub trait Denoiser {
     /// Predicts the noise in `x`, or the clean chain.
     fn predict(&self, x: &Tensor, k: &Tensor) -> Result<Tensor>;
+
+    /// The same prediction where no gradient will be asked for (sampling); a network may skip
+    /// its backward bookkeeping.
+    fn infer(&self, x: &Tensor, k: &Tensor) -> Result<Tensor> {
+        self.predict(x, k)
+    }
 }
 
 /// What the network is trained to predict.
@@ -76,6 +82,10 @@ pub struct Conditioned<'a> {
 impl Denoiser for Conditioned<'_> {
     fn predict(&self, x: &Tensor, k: &Tensor) -> Result<Tensor> {
         self.unet.forward(x, k, self.global, self.local)
+    }
+
+    fn infer(&self, x: &Tensor, k: &Tensor) -> Result<Tensor> {
+        self.unet.infer(x, k, self.global, self.local)
     }
 }
 
@@ -206,7 +216,7 @@ pub fn sample(
     };
     for (i, &k) in steps.iter().enumerate() {
         let steps_tensor = Tensor::full(k as f32, batch, device)?;
-        let out = net.predict(&x, &steps_tensor)?;
+        let out = net.infer(&x, &steps_tensor)?;
         let a_bar = schedule.alphas_cumprod[k - 1];
         let x0 = match prediction {
             Prediction::Epsilon => ((&x - (&out * (1.0 - a_bar).sqrt())?)? / a_bar.sqrt())?,

@@ -4,16 +4,21 @@
 
 use subdiff_nn::cpu::{Conv1d, GroupNorm, Linear, Statistics, mish_backward, mish_forward};
 
-/// Where one parameter lives in the flat parameter vector.
+/// Where one parameter lives: its index among the parameters (their values come as one slice
+/// each) and its place in the flat gradient vector.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Slot {
+    pub index: usize,
     pub offset: usize,
     pub len: usize,
 }
 
+/// Every parameter's values, in slot order.
+pub(super) type Weights<'a> = [&'a [f32]];
+
 impl Slot {
-    fn of(self, flat: &[f32]) -> &[f32] {
-        &flat[self.offset..self.offset + self.len]
+    fn of<'a>(self, p: &Weights<'a>) -> &'a [f32] {
+        p[self.index]
     }
 }
 
@@ -37,7 +42,7 @@ pub(super) struct Dense {
 
 impl Dense {
     /// `x Wᵀ + b` for `x` `[rows, in]`.
-    pub fn forward(&self, p: &[f32], x: &[f32]) -> Vec<f32> {
+    pub fn forward(&self, p: &Weights, x: &[f32]) -> Vec<f32> {
         let rows = x.len() / self.shape.inputs.max(1);
         let mut y = vec![0f32; rows * self.shape.outputs];
         self.shape
@@ -48,7 +53,7 @@ impl Dense {
     /// Adds the parameters' gradients to `g`, and the input's to `dx`.
     pub fn backward(
         &self,
-        p: &[f32],
+        p: &Weights,
         x: &[f32],
         dy: &[f32],
         g: &mut [f32],
@@ -68,7 +73,7 @@ pub(super) struct Convolution {
 
 impl Convolution {
     /// The output `[rows, out]` and the windows (the tape).
-    pub fn forward(&self, p: &[f32], x: &[f32], length: usize) -> (Vec<f32>, Vec<f32>) {
+    pub fn forward(&self, p: &Weights, x: &[f32], length: usize) -> (Vec<f32>, Vec<f32>) {
         let columns = self.shape.unfold(x, length);
         let rows = columns.len() / (self.shape.inputs * self.shape.kernel).max(1);
         let mut y = vec![0f32; rows * self.shape.outputs];
@@ -80,7 +85,7 @@ impl Convolution {
     /// Adds the parameters' gradients to `g` and the input's to `dx`.
     pub fn backward(
         &self,
-        p: &[f32],
+        p: &Weights,
         columns: &[f32],
         length: usize,
         dy: &[f32],
@@ -118,7 +123,7 @@ pub(super) struct ConvBlockTape {
 }
 
 impl ConvBlock {
-    pub fn forward(&self, p: &[f32], x: &[f32], length: usize) -> (Vec<f32>, ConvBlockTape) {
+    pub fn forward(&self, p: &Weights, x: &[f32], length: usize) -> (Vec<f32>, ConvBlockTape) {
         let (z, columns) = self.conv.forward(p, x, length);
         let mut y = vec![0f32; z.len()];
         let stats = self.norm.shape.forward(
@@ -141,7 +146,7 @@ impl ConvBlock {
 
     pub fn backward(
         &self,
-        p: &[f32],
+        p: &Weights,
         tape: &ConvBlockTape,
         length: usize,
         da: &[f32],
@@ -188,7 +193,7 @@ impl Residual {
     /// `cond` `[n, cond]`.
     pub fn forward(
         &self,
-        p: &[f32],
+        p: &Weights,
         x: &[f32],
         length: usize,
         cond: &[f32],
@@ -236,7 +241,7 @@ impl Residual {
     #[allow(clippy::too_many_arguments)]
     pub fn backward(
         &self,
-        p: &[f32],
+        p: &Weights,
         tape: &ResidualTape,
         length: usize,
         cond: &[f32],

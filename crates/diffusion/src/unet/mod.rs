@@ -105,6 +105,7 @@ struct Builder {
 impl Builder {
     fn slot(&mut self, tensor: Tensor) -> Slot {
         let slot = Slot {
+            index: self.tensors.len(),
             offset: self.offset,
             len: tensor.elem_count(),
         };
@@ -258,6 +259,7 @@ impl TemporalUnet {
             middle,
             up,
             head,
+            sizes: b.tensors.iter().map(Tensor::elem_count).collect(),
         };
         Ok(Self {
             config: config.clone(),
@@ -279,7 +281,8 @@ impl TemporalUnet {
     }
 
     /// ε̂ `[B, D, M]` for the noisy chains `x` `[B, D, M]` at diffusion steps `k` `[B]`
-    /// (f32), with `global` `[B, G]` and `local` `[B, C_l, M]` (None when C_l = 0).
+    /// (f32), with `global` `[B, G]` and `local` `[B, C_l, M]` (None when C_l = 0),
+    /// differentiable with respect to the parameters and the three inputs.
     pub fn forward(
         &self,
         x: &Tensor,
@@ -287,6 +290,64 @@ impl TemporalUnet {
         global: &Tensor,
         local: Option<&Tensor>,
     ) -> Result<Tensor> {
+        let (chains, steps) = self.inputs(x, k, global, local)?;
+        let flat: Vec<Tensor> = self
+            .tensors
+            .iter()
+            .map(Tensor::flatten_all)
+            .collect::<candle_core::Result<_>>()?;
+        let params = Tensor::cat(&flat, 0)?;
+        let op = UnetOp::new(self.program.clone(), steps, self.gradients.clone());
+        Ok(chains
+            .contiguous()?
+            .apply_op3(&global.contiguous()?, &params, op)?)
+    }
+
+    /// The same ε̂ as [`TemporalUnet::forward`] with no gradient: the parameters are read in
+    /// place and nothing is kept for a backward pass (the samplers' path).
+    pub fn infer(
+        &self,
+        x: &Tensor,
+        k: &Tensor,
+        global: &Tensor,
+        local: Option<&Tensor>,
+    ) -> Result<Tensor> {
+        let (chains, steps) = self.inputs(x, k, global, local)?;
+        let (batch, _, length) = chains.dims3()?;
+        let chains = chains.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+        let global = global.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+        let guards: Vec<_> = self
+            .tensors
+            .iter()
+            .map(Tensor::storage_and_layout)
+            .collect();
+        let weights = guards
+            .iter()
+            .map(|(storage, layout)| match &**storage {
+                candle_core::Storage::Cpu(storage) => Ok(op::f32s(storage, layout, "parameters")?),
+                _ => Err(DiffusionError::Shape("the U-Net runs on the CPU".into())),
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let (out, _) =
+            op::forward_chunks(&self.program, &weights, &chains, &global, &steps, length);
+        drop(weights);
+        drop(guards);
+        Ok(Tensor::from_vec(
+            out,
+            (batch, self.config.state_dim, length),
+            x.device(),
+        )?)
+    }
+
+    /// Checks the shapes; the chains with their local conditioning `[B, D + C_l, M]` and the
+    /// steps.
+    fn inputs(
+        &self,
+        x: &Tensor,
+        k: &Tensor,
+        global: &Tensor,
+        local: Option<&Tensor>,
+    ) -> Result<(Tensor, Vec<f32>)> {
         let (batch, channels, length) = x.dims3()?;
         if channels != self.config.state_dim || length < 2 {
             return Err(DiffusionError::Shape(format!(
@@ -320,16 +381,6 @@ impl TemporalUnet {
                 k.dims()
             )));
         }
-        let flat: Vec<Tensor> = self
-            .tensors
-            .iter()
-            .map(Tensor::flatten_all)
-            .collect::<candle_core::Result<_>>()?;
-        let params = Tensor::cat(&flat, 0)?;
-        let steps = k.to_dtype(candle_core::DType::F32)?.to_vec1()?;
-        let op = UnetOp::new(self.program.clone(), steps, self.gradients.clone());
-        Ok(chains
-            .contiguous()?
-            .apply_op3(&global.contiguous()?, &params, op)?)
+        Ok((chains, k.to_dtype(candle_core::DType::F32)?.to_vec1()?))
     }
 }

@@ -8,6 +8,7 @@ use std::sync::{Arc, Mutex};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use rayon::prelude::*;
 
+use super::layers::Weights;
 use super::program::{Program, Tape};
 
 /// Samples per chunk: enough rows for efficient GEMMs at the coarsest level (length 4), and
@@ -40,44 +41,43 @@ impl UnetOp {
             gradients,
         }
     }
-
-    /// The forward pass on every chunk: the outputs `[B, D, M]` and the tapes.
-    fn run(
-        &self,
-        chains: &[f32],
-        global: &[f32],
-        params: &[f32],
-        length: usize,
-    ) -> (Vec<f32>, Vec<Tape>) {
-        let program = &self.program;
-        let (inputs, g, d) = (program.inputs, program.global_dim, program.state_dim);
-        let results: Vec<(Vec<f32>, Tape)> = self
-            .steps
-            .par_chunks(CHUNK)
-            .enumerate()
-            .map(|(i, steps)| {
-                let first = i * CHUNK;
-                let n = steps.len();
-                program.forward(
-                    params,
-                    &chains[first * inputs * length..][..n * inputs * length],
-                    &global[first * g..][..n * g],
-                    steps,
-                    length,
-                )
-            })
-            .collect();
-        let mut out = Vec::with_capacity(self.steps.len() * d * length);
-        let mut tapes = Vec::with_capacity(results.len());
-        for (y, tape) in results {
-            out.extend_from_slice(&y);
-            tapes.push(tape);
-        }
-        (out, tapes)
-    }
 }
 
-fn f32s<'a>(
+/// The forward pass on every chunk of the batch: the outputs `[B, D, M]` and the tapes.
+pub(super) fn forward_chunks(
+    program: &Program,
+    weights: &Weights,
+    chains: &[f32],
+    global: &[f32],
+    steps: &[f32],
+    length: usize,
+) -> (Vec<f32>, Vec<Tape>) {
+    let (inputs, g, d) = (program.inputs, program.global_dim, program.state_dim);
+    let results: Vec<(Vec<f32>, Tape)> = steps
+        .par_chunks(CHUNK)
+        .enumerate()
+        .map(|(i, steps)| {
+            let (first, n) = (i * CHUNK, steps.len());
+            program.forward(
+                weights,
+                &chains[first * inputs * length..][..n * inputs * length],
+                &global[first * g..][..n * g],
+                steps,
+                length,
+            )
+        })
+        .collect();
+    let mut out = Vec::with_capacity(steps.len() * d * length);
+    let mut tapes = Vec::with_capacity(results.len());
+    for (y, tape) in results {
+        out.extend_from_slice(&y);
+        tapes.push(tape);
+    }
+    (out, tapes)
+}
+
+/// The f32 values of a contiguous CPU tensor's storage.
+pub(super) fn f32s<'a>(
     storage: &'a CpuStorage,
     layout: &Layout,
     what: &str,
@@ -106,10 +106,15 @@ impl CustomOp3 for UnetOp {
         params_layout: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
         let (batch, _, length) = chains_layout.shape().dims3()?;
-        let (out, tapes) = self.run(
+        let weights = self
+            .program
+            .weights(f32s(params, params_layout, "parameters")?);
+        let (out, tapes) = forward_chunks(
+            &self.program,
+            &weights,
             f32s(chains, chains_layout, "chains")?,
             f32s(global, global_layout, "global conditioning")?,
-            f32s(params, params_layout, "parameters")?,
+            &self.steps,
             length,
         );
         *self.tapes.lock().expect("tapes lock") = Some(tapes);
@@ -131,7 +136,8 @@ impl CustomOp3 for UnetOp {
         let candle_core::Storage::Cpu(storage) = &*storage else {
             candle_core::bail!("unet: parameters must be on the CPU");
         };
-        let p = f32s(storage, layout, "parameters")?;
+        let flat = f32s(storage, layout, "parameters")?;
+        let p = &self.program.weights(flat)[..];
         let grad = grad.contiguous()?;
         let (dout, dout_layout) = grad.storage_and_layout();
         let candle_core::Storage::Cpu(dout) = &*dout else {
@@ -144,7 +150,7 @@ impl CustomOp3 for UnetOp {
             None => {
                 let x = chains.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
                 let gl = global.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-                self.run(&x, &gl, p, length).1
+                forward_chunks(&self.program, p, &x, &gl, &self.steps, length).1
             }
         };
         let d = self.program.state_dim;
@@ -159,7 +165,7 @@ impl CustomOp3 for UnetOp {
                 let first = i * CHUNK;
                 let n = (batch - first).min(CHUNK);
                 dparams.clear();
-                dparams.resize(p.len(), 0.0);
+                dparams.resize(flat.len(), 0.0);
                 self.program.backward(
                     p,
                     tape,
@@ -177,7 +183,7 @@ impl CustomOp3 for UnetOp {
         // Σ over chunks in chunk order, parallel over the parameters, each element written
         // once (not accumulated into fresh zeroed pages).
         let chunks = &buffers[..tapes.len()];
-        let mut dparams = vec![0f32; p.len()];
+        let mut dparams = vec![0f32; flat.len()];
         dparams
             .par_chunks_mut(1 << 14)
             .enumerate()
@@ -194,7 +200,7 @@ impl CustomOp3 for UnetOp {
         Ok((
             Some(Tensor::from_vec(dchains, (batch, inputs, length), device)?),
             Some(Tensor::from_vec(dglobal, (batch, g), device)?),
-            Some(Tensor::from_vec(dparams, p.len(), device)?),
+            Some(Tensor::from_vec(dparams, flat.len(), device)?),
         ))
     }
 }

@@ -5,7 +5,7 @@
 use subdiff_nn::cpu::mish_backward;
 
 use super::layers::{
-    ConvBlock, ConvBlockTape, Convolution, Dense, Residual, ResidualTape, add, mish,
+    ConvBlock, ConvBlockTape, Convolution, Dense, Residual, ResidualTape, Weights, add, mish,
 };
 use crate::interpolation::{even_positions, interpolation_matrix};
 
@@ -20,6 +20,8 @@ pub(super) struct Program {
     pub middle: [Residual; 2],
     pub up: Vec<[Residual; 2]>,
     pub head: (ConvBlock, Convolution),
+    /// Every parameter's size, in slot order.
+    pub sizes: Vec<usize>,
 }
 
 /// What [`Program::backward`] needs of a forward pass.
@@ -48,11 +50,24 @@ pub(super) struct InputGradients {
 }
 
 impl Program {
+    /// The parameters' values, one slice each, from the flat vector.
+    pub fn weights<'a>(&self, flat: &'a [f32]) -> Vec<&'a [f32]> {
+        let mut rest = flat;
+        self.sizes
+            .iter()
+            .map(|&n| {
+                let (head, tail) = rest.split_at(n);
+                rest = tail;
+                head
+            })
+            .collect()
+    }
+
     /// ε̂ `[n, D, M]` for the chains `x` `[n, inputs, M]` (channels first), `global` `[n, G]`
     /// and the diffusion steps, with the tape of the pass.
     pub fn forward(
         &self,
-        p: &[f32],
+        p: &Weights,
         x: &[f32],
         global: &[f32],
         steps: &[f32],
@@ -121,7 +136,13 @@ impl Program {
     }
 
     /// Adds the parameters' gradients to `g` and returns the inputs' for `dout` `[n, D, M]`.
-    pub fn backward(&self, p: &[f32], tape: &Tape, dout: &[f32], g: &mut [f32]) -> InputGradients {
+    pub fn backward(
+        &self,
+        p: &Weights,
+        tape: &Tape,
+        dout: &[f32],
+        g: &mut [f32],
+    ) -> InputGradients {
         let (n, length) = (tape.samples, tape.length);
         let c = &tape.cond_activation;
         let mut dcond = vec![0f32; tape.cond.len()];
