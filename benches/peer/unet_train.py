@@ -7,9 +7,10 @@ blocks Conv1d-GroupNorm-Mish with FiLM (scale and shift) from the time embedding
 resampling between levels (length L down to ceil(L/2), back up to exactly L). A step is the
 same too: chains [32, 30, 16], MSE against a fixed target, AdamW (lr 2e-4, weight decay 0).
 
-Prints the median forward (with the loss), forward + backward and whole-step times, the
-heaviest ops of a step (torch.profiler), and the table against the criterion estimates of the
-same `cargo xtask bench` run.
+Prints, at 1 and 2 threads (`torch.set_num_threads`), the median forward (with the loss),
+forward + backward and whole-step times and the batch-1 forward (no gradient), the table
+against the criterion estimates of the same `cargo xtask bench` run
+(`unet_train/<part>/<threads>`), and the heaviest ops of a step (torch.profiler).
 """
 
 import argparse
@@ -105,6 +106,7 @@ def main():
     x = torch.randn(BATCH, CHANNELS, LENGTH)
     target = torch.randn(BATCH, CHANNELS, LENGTH)
     k = torch.arange(BATCH, dtype=torch.float32)
+    x1, k1 = x[:1].clone(), k[:1].clone()
     optimizer = torch.optim.AdamW(net.parameters(), lr=2e-4, weight_decay=0.0)
     loss = lambda: F.mse_loss(net(x, k), target)
 
@@ -117,33 +119,41 @@ def main():
         net.zero_grad(set_to_none=True)
         loss().backward()
 
-    peer = {
-        "forward": median_seconds(loss, args.repeats, warmup=5),
-        "forward_backward": median_seconds(forward_backward, args.repeats, warmup=5),
-        "step": median_seconds(step, args.repeats, warmup=5),
-    }
-    ours = {name: criterion_seconds(args.criterion, f"unet_train/{name}") for name in peer}
+    def forward_batch1():
+        with torch.no_grad():
+            net(x1, k1)
 
     parameters = sum(p.numel() for p in net.parameters())
-    print(f"\nAnchor net train step (batch {BATCH}, {CHANNELS} x {LENGTH}, {parameters:,} parameters), "
-          f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__} "
-          f"({torch.get_num_threads()} threads), {time.strftime('%Y-%m-%d')}")
-    print("| part | PyTorch | candle (ours) | ours / PyTorch |")
-    print("|---|---|---|---|")
-    parts = [("forward + loss", "forward", None), ("backward", "forward_backward", "forward"),
-             ("optimiser (AdamW)", "step", "forward_backward"), ("whole step", "step", None)]
-    for label, total, before in parts:
-        theirs = peer[total] - (peer[before] if before else 0.0)
-        if ours[total] is None or (before and ours[before] is None):
-            print(f"| {label} | {theirs * 1e3:.1f} ms | missing: run `cargo xtask bench` first | |")
-            continue
-        mine = ours[total] - (ours[before] if before else 0.0)
-        print(f"| {label} | {theirs * 1e3:.1f} ms | {mine * 1e3:.1f} ms | {mine / theirs:.2f} |")
+    for threads in (1, 2):
+        torch.set_num_threads(threads)
+        peer = {
+            "forward": median_seconds(loss, args.repeats, warmup=5),
+            "forward_backward": median_seconds(forward_backward, args.repeats, warmup=5),
+            "step": median_seconds(step, args.repeats, warmup=5),
+            "forward_batch1": median_seconds(forward_batch1, 4 * args.repeats, warmup=20),
+        }
+        ours = {name: criterion_seconds(args.criterion, f"unet_train/{name}/{threads}") for name in peer}
+        print(f"\nAnchor net (batch {BATCH}, {CHANNELS} x {LENGTH}, {parameters:,} parameters), "
+              f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__} "
+              f"({torch.get_num_threads()} threads), {time.strftime('%Y-%m-%d')}")
+        print("| part | PyTorch | candle (ours) | ours / PyTorch |")
+        print("|---|---|---|---|")
+        parts = [("forward + loss", "forward", None), ("backward", "forward_backward", "forward"),
+                 ("optimiser (AdamW)", "step", "forward_backward"), ("whole step", "step", None),
+                 ("forward, batch 1, no gradient", "forward_batch1", None)]
+        for label, total, before in parts:
+            theirs = peer[total] - (peer[before] if before else 0.0)
+            if ours[total] is None or (before and ours[before] is None):
+                print(f"| {label} | {theirs * 1e3:.2f} ms | missing: run `cargo xtask bench` first | |")
+                continue
+            mine = ours[total] - (ours[before] if before else 0.0)
+            print(f"| {label} | {theirs * 1e3:.2f} ms | {mine * 1e3:.2f} ms | {mine / theirs:.2f} |")
 
+    torch.set_num_threads(2)
     with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as profile:
         for _ in range(10):
             step()
-    print("\nPyTorch's heaviest ops over 10 steps (self CPU time):")
+    print("\nPyTorch's heaviest ops over 10 steps at 2 threads (self CPU time):")
     print(profile.key_averages().table(sort_by="self_cpu_time_total", row_limit=10))
 
 

@@ -8,6 +8,7 @@ use std::cell::RefCell;
 use std::collections::BTreeMap;
 
 use candle_core::{CpuStorage, InplaceOp2, Layout, Tensor, backprop::GradStore};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
@@ -92,20 +93,26 @@ impl AdamW {
             decay: (1.0 - c.learning_rate * c.weight_decay) as f32,
             learning_rate: c.learning_rate as f32,
         };
-        for (name, var) in params.vars() {
-            let Some(grad) = grads.get(var.as_tensor()) else {
-                continue;
-            };
-            let moments = self
-                .moments
-                .get_mut(name)
-                .expect("moments for every parameter");
-            let update = Update {
-                coefficients,
-                moments: RefCell::new(moments),
-            };
-            var.as_tensor().inplace_op2(&grad.contiguous()?, &update)?;
+        // Parameters in parallel (each element's update depends on itself alone, so the bits
+        // do not depend on the threads): the moments and the parameters pair by name.
+        let mut work = Vec::with_capacity(self.moments.len());
+        for ((name, var), (moment_name, moments)) in params.vars().zip(self.moments.iter_mut()) {
+            assert_eq!(
+                name, moment_name,
+                "moments for every parameter, in name order"
+            );
+            if let Some(grad) = grads.get(var.as_tensor()) {
+                work.push((var.as_tensor(), grad.contiguous()?, moments));
+            }
         }
+        work.into_par_iter()
+            .try_for_each(|(param, grad, moments)| {
+                let update = Update {
+                    coefficients,
+                    moments: RefCell::new(moments),
+                };
+                param.inplace_op2(&grad, &update)
+            })?;
         Ok(())
     }
 
