@@ -283,3 +283,40 @@ fn gradients_match_finite_differences_on_a_tiny_net() {
     }
     assert!(checked >= 10, "{checked} gradients checked");
 }
+
+#[test]
+fn outputs_and_gradients_are_the_same_bits_at_any_thread_count() {
+    let config = UnetConfig {
+        dim: 16,
+        ..UnetConfig::default()
+    };
+    let unet = TemporalUnet::new(&config, Params::new(2, &Device::Cpu)).unwrap();
+    let (x, k, global, local) = inputs(37, 9, &config, 5);
+    let run = |threads: usize| -> Vec<Vec<f32>> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let y = unet.forward(&x, &k, &global, Some(&local)).unwrap();
+            let grads = y.sqr().unwrap().sum_all().unwrap().backward().unwrap();
+            let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let mut all = vec![
+                flat(&y),
+                flat(&unet.infer(&x, &k, &global, Some(&local)).unwrap()),
+            ];
+            all.extend(
+                unet.params()
+                    .vars()
+                    .map(|(_, v)| flat(grads.get(v.as_tensor()).unwrap())),
+            );
+            all
+        })
+    };
+    let one = run(1);
+    assert_eq!(one[0], one[1], "forward and infer agree");
+    assert!(
+        one == run(2) && one == run(3),
+        "the bits depend on the thread count"
+    );
+}
