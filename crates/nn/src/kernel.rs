@@ -3,8 +3,9 @@
 use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, Layout};
 
-/// The f32 values of a contiguous tensor.
-pub(crate) fn contiguous_f32<'a>(
+/// The f32 values of a contiguous tensor's CPU storage, for ops written against candle's
+/// storage (`CustomOp`s); `op` names the op in the error.
+pub fn contiguous_f32<'a>(
     storage: &'a CpuStorage,
     layout: &Layout,
     op: &str,

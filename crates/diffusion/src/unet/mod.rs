@@ -324,7 +324,11 @@ impl TemporalUnet {
         let weights = guards
             .iter()
             .map(|(storage, layout)| match &**storage {
-                candle_core::Storage::Cpu(storage) => Ok(op::f32s(storage, layout, "parameters")?),
+                candle_core::Storage::Cpu(storage) => Ok(subdiff_nn::cpu::contiguous_f32(
+                    storage,
+                    layout,
+                    "parameters",
+                )?),
                 _ => Err(DiffusionError::Shape("the U-Net runs on the CPU".into())),
             })
             .collect::<Result<Vec<_>>>()?;

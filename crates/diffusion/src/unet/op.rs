@@ -8,6 +8,8 @@ use std::sync::{Arc, Mutex};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use rayon::prelude::*;
 
+use subdiff_nn::cpu::contiguous_f32;
+
 use super::layers::Weights;
 use super::program::{Program, Tape};
 
@@ -76,21 +78,6 @@ pub(super) fn forward_chunks(
     (out, tapes)
 }
 
-/// The f32 values of a contiguous CPU tensor's storage.
-pub(super) fn f32s<'a>(
-    storage: &'a CpuStorage,
-    layout: &Layout,
-    what: &str,
-) -> candle_core::Result<&'a [f32]> {
-    let CpuStorage::F32(values) = storage else {
-        candle_core::bail!("unet: {what} must be f32");
-    };
-    let Some((start, end)) = layout.contiguous_offsets() else {
-        candle_core::bail!("unet: {what} must be contiguous");
-    };
-    Ok(&values[start..end])
-}
-
 impl CustomOp3 for UnetOp {
     fn name(&self) -> &'static str {
         "subdiff-temporal-unet"
@@ -108,12 +95,12 @@ impl CustomOp3 for UnetOp {
         let (batch, _, length) = chains_layout.shape().dims3()?;
         let weights = self
             .program
-            .weights(f32s(params, params_layout, "parameters")?);
+            .weights(contiguous_f32(params, params_layout, "parameters")?);
         let (out, tapes) = forward_chunks(
             &self.program,
             &weights,
-            f32s(chains, chains_layout, "chains")?,
-            f32s(global, global_layout, "global conditioning")?,
+            contiguous_f32(chains, chains_layout, "chains")?,
+            contiguous_f32(global, global_layout, "global conditioning")?,
             &self.steps,
             length,
         );
@@ -136,14 +123,14 @@ impl CustomOp3 for UnetOp {
         let candle_core::Storage::Cpu(storage) = &*storage else {
             candle_core::bail!("unet: parameters must be on the CPU");
         };
-        let flat = f32s(storage, layout, "parameters")?;
+        let flat = contiguous_f32(storage, layout, "parameters")?;
         let p = &self.program.weights(flat)[..];
         let grad = grad.contiguous()?;
         let (dout, dout_layout) = grad.storage_and_layout();
         let candle_core::Storage::Cpu(dout) = &*dout else {
             candle_core::bail!("unet: gradients must be on the CPU");
         };
-        let dout = f32s(dout, dout_layout, "output gradient")?;
+        let dout = contiguous_f32(dout, dout_layout, "output gradient")?;
         // A second backward pass through the same graph recomputes the tapes.
         let tapes = match self.tapes.lock().expect("tapes lock").take() {
             Some(tapes) => tapes,

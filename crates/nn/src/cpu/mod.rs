@@ -16,6 +16,7 @@ mod linear;
 mod mish;
 mod norm;
 
+pub use crate::kernel::contiguous_f32;
 pub use conv::Conv1d;
 pub use gemm::{View, matmul};
 pub use linear::Linear;
