@@ -9,8 +9,8 @@
 //! (`chain_rollout/rollout_pool/T` in `rollout.rs`); `benches/peer/run.sh` prints the ratio.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use subdiff_benches::asset;
-use subdiff_dynamics::{ControlConfig, Model, PhysicsState, RolloutPool, Rollouts, Simulator};
+use subdiff_benches::MODELS;
+use subdiff_dynamics::{PhysicsState, RolloutPool, Rollouts, Simulator};
 use subdiff_mppi::{ControlBatch, GoalSetConfig, GoalSetCost, Mppi, MppiConfig};
 use subdiff_planner::GoalSetRollouts;
 use subdiff_sdf::Scene;
@@ -42,7 +42,7 @@ fn subgoals(start: &[f64]) -> Vec<Vec<f64>> {
 }
 
 fn iteration(c: &mut Criterion) {
-    let model = Model::from_xml_path(asset("models/chain.xml"), ControlConfig::default()).unwrap();
+    let model = MODELS[0].load();
     let sim = Simulator::new(&model).unwrap();
     let start: PhysicsState = sim.state();
     let goals = subgoals(&sim.observe().stacked_keypoints());

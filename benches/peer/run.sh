@@ -11,7 +11,7 @@ root=$(cd "$here/../.." && pwd)
 peer=${1:?usage: run.sh rollout|unet_train [args]}
 shift
 case "$peer" in
-  rollout) args=(--model "$root/assets/models/chain.xml") ;;
+  rollout) args=(--root "$root") ;;
   unet_train) args=() ;;
   *) echo "peer: unknown peer '$peer' (rollout, unet_train)" >&2; exit 2 ;;
 esac

@@ -42,4 +42,4 @@ pub use model::{GRIPPER_BODY, KEYPOINT_PREFIX, Model};
 pub use observation::Observation;
 pub use rollout::{RolloutPool, Rollouts};
 pub use simulator::Simulator;
-pub use state::{PhysicsState, STATE_SPEC};
+pub use state::{FULL_PHYSICS_SPEC, PhysicsState, STATE_SPEC};

@@ -14,6 +14,10 @@ use crate::error::{DynamicsError, Result};
 /// The state components a snapshot holds (`mjSTATE_INTEGRATION`).
 pub const STATE_SPEC: u32 = MjtState::mjSTATE_INTEGRATION as u32;
 
+/// `mjSTATE_FULLPHYSICS`, the state's physics components: what `mujoco.rollout` records
+/// after every physics step (the benchmarks use it to compare like for like).
+pub const FULL_PHYSICS_SPEC: u32 = MjtState::mjSTATE_FULLPHYSICS as u32;
+
 /// A full physics snapshot of one model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PhysicsState {
