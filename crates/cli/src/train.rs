@@ -72,20 +72,73 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| default_dataset(&args.task));
     let dataset = Dataset::read(&dataset_path)?;
+    // Every value is checked, and both stages set up, before either trains.
+    anyhow::ensure!(
+        config.checkpoint_every >= 1,
+        "{}: checkpoint_every must be at least 1",
+        config_path.display()
+    );
+    config
+        .reachability
+        .validate()
+        .map_err(|p| anyhow::anyhow!("{}: reachability: {p}", config_path.display()))?;
+    // The diffuser, on the same training trajectories; its state size follows the dataset.
+    let mut diffusion = config.diffusion.clone();
+    let d = dataset.num_keypoints() * 3;
+    diffusion.model.unet.state_dim = d;
+    anyhow::ensure!(
+        diffusion.model.scene_dim == 0,
+        "{}: scene_dim = {}, but `train` has no scene encoder yet to compute the features",
+        config_path.display(),
+        diffusion.model.scene_dim
+    );
+    diffusion.model.unet.global_dim = 2 * d;
+    diffusion
+        .validate()
+        .with_context(|| format!("{}: diffusion", config_path.display()))?;
+
     let out = args.out.clone().unwrap_or_else(|| default_run(&args.task));
-    let dir = out.join("reachability");
+    let reachability_dir = out.join("reachability");
     let device = Device::Cpu;
-    let mut trainer = if dir.join("checkpoint.toml").exists() {
-        let trainer = Trainer::resume(&dir, &dataset, &device)?;
+    let mut trainer = if reachability_dir.join("checkpoint.toml").exists() {
+        let trainer = Trainer::resume(&reachability_dir, &dataset, &device)?;
         let saved = ReachabilityConfig {
             steps: config.reachability.steps,
             ..trainer.model().config().clone()
         };
-        ensure_same_run(&dir, saved == config.reachability, &config_path)?;
-        println!("resuming {} at step {}", dir.display(), trainer.steps());
+        ensure_same_run(
+            &reachability_dir,
+            saved == config.reachability,
+            &config_path,
+        )?;
+        println!(
+            "resuming {} at step {}",
+            reachability_dir.display(),
+            trainer.steps()
+        );
         trainer
     } else {
-        Trainer::new(&config.reachability, &dataset, &device)?
+        Trainer::new(&config.reachability, &dataset, &device)
+            .with_context(|| format!("{}", dataset_path.display()))?
+    };
+    let ids = split(&dataset, config.reachability.holdout_every, false);
+    let diffuser_dir = out.join("diffuser");
+    let mut diffuser = if diffuser_dir.join("checkpoint.toml").exists() {
+        let trainer = DiffusionTrainer::resume(&diffuser_dir, &dataset, ids, &device)?;
+        let saved = DiffusionTrainConfig {
+            steps: diffusion.steps,
+            ..trainer.config().clone()
+        };
+        ensure_same_run(&diffuser_dir, saved == diffusion, &config_path)?;
+        println!(
+            "resuming {} at step {}",
+            diffuser_dir.display(),
+            trainer.steps()
+        );
+        trainer
+    } else {
+        DiffusionTrainer::new(&diffusion, &dataset, ids, &device)
+            .with_context(|| format!("{}", dataset_path.display()))?
     };
     println!(
         "reachability: {} parameters, {} bins, {} steps of {} pairs from {} ({} trajectories)",
@@ -99,7 +152,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     run_stage(
         "reachability",
         &mut trainer,
-        &dir,
+        &reachability_dir,
         config.reachability.steps as u64,
         config.checkpoint_every,
     )?;
@@ -129,31 +182,6 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         config.reachability.horizon, e.precision, e.recall
     );
 
-    // The diffuser, on the same training trajectories; its state size follows the dataset.
-    let mut diffusion = config.diffusion.clone();
-    let d = dataset.num_keypoints() * 3;
-    diffusion.model.unet.state_dim = d;
-    anyhow::ensure!(
-        diffusion.model.scene_dim == 0,
-        "{}: scene_dim = {}, but `train` has no scene encoder yet to compute the features",
-        config_path.display(),
-        diffusion.model.scene_dim
-    );
-    diffusion.model.unet.global_dim = 2 * d;
-    let ids = split(&dataset, config.reachability.holdout_every, false);
-    let dir = out.join("diffuser");
-    let mut diffuser = if dir.join("checkpoint.toml").exists() {
-        let trainer = DiffusionTrainer::resume(&dir, &dataset, ids, &device)?;
-        let saved = DiffusionTrainConfig {
-            steps: diffusion.steps,
-            ..trainer.config().clone()
-        };
-        ensure_same_run(&dir, saved == diffusion, &config_path)?;
-        println!("resuming {} at step {}", dir.display(), trainer.steps());
-        trainer
-    } else {
-        DiffusionTrainer::new(&diffusion, &dataset, ids, &device)?
-    };
     println!(
         "subgoal diffuser: {} parameters, hierarchy {:?}, {} steps of {} chains",
         diffuser.model().unet().params().count(),
@@ -164,7 +192,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     run_stage(
         "diffuser",
         &mut diffuser,
-        &dir,
+        &diffuser_dir,
         diffusion.steps as u64,
         config.checkpoint_every,
     )?;
@@ -244,7 +272,7 @@ fn run_stage(
         losses.push((stage.steps(), loss));
         bar.set_message(format!("{loss:.4}"));
         bar.set_position(stage.steps());
-        if stage.steps().is_multiple_of(checkpoint_every.max(1) as u64) || stage.steps() == total {
+        if stage.steps().is_multiple_of(checkpoint_every as u64) || stage.steps() == total {
             stage.save(dir)?;
             report::atomic_write(&losses_path, curve::to_csv(&losses).as_bytes())?;
             curve::write_png(

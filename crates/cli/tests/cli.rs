@@ -277,3 +277,77 @@ fn eval_writes_its_reports_and_bad_input_is_one_clear_error() {
         "{message}"
     );
 }
+
+#[test]
+fn a_small_dataset_trains_and_bad_config_values_are_refused_before_any_stage() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).display().to_string();
+    let data = path("small.safetensors");
+    let collect = [
+        "collect",
+        "--task",
+        "rope",
+        "--episodes",
+        "3",
+        "--steps",
+        "12",
+        "--out",
+        &data,
+    ];
+    let run = subdiff(&collect, dir.path());
+    assert!(run.status.success(), "{}", text(&run));
+
+    // Fewer trajectories than the holdout period (10): the last one is held out.
+    let train = |config: &str, out: &str| {
+        subdiff(
+            &[
+                "train",
+                "--task",
+                "rope",
+                "--config",
+                config,
+                "--dataset",
+                &data,
+                "--out",
+                out,
+            ],
+            dir.path(),
+        )
+    };
+    let run = train("assets/configs/quick.toml", &path("run"));
+    assert!(run.status.success(), "{}", text(&run));
+    assert!(text(&run).contains("precision"), "{}", text(&run));
+
+    // Values that would fail deep in the diffuser's stage are refused first, with the file.
+    let quick = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/configs/quick.toml"),
+    )
+    .unwrap();
+    for (from, to, problem) in [
+        ("batch_size = 8", "batch_size = 0", "batch_size"),
+        ("steps = 20", "steps = 0", "steps (K)"),
+        (
+            "checkpoint_every = 100",
+            "checkpoint_every = 0",
+            "checkpoint_every",
+        ),
+    ] {
+        let config = path("bad.toml");
+        assert!(quick.contains(from), "quick.toml changed: {from}");
+        std::fs::write(&config, quick.replace(from, to)).unwrap();
+        let out = path("bad-run");
+        let run = train(&config, &out);
+        let message = text(&run);
+        assert!(!run.status.success(), "{message}");
+        assert!(
+            message.starts_with("error: ")
+                && message.contains("bad.toml")
+                && message.contains(problem),
+            "{message}"
+        );
+        assert!(
+            !dir.path().join("bad-run/reachability").exists(),
+            "a stage started: {message}"
+        );
+    }
+}

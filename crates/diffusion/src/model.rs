@@ -102,6 +102,13 @@ impl DiffuserConfig {
                 self.hierarchy
             ));
         }
+        self.schedule.validate().map_err(DiffusionError::Config)?;
+        if !(self.condition_noise.is_finite() && self.condition_noise >= 0.0) {
+            return fail(format!(
+                "condition_noise must be non-negative, got {}",
+                self.condition_noise
+            ));
+        }
         if !(self.clip_denoised.is_finite() && self.clip_denoised > 0.0) {
             return fail(format!(
                 "clip_denoised must be positive, got {}",

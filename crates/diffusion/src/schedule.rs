@@ -27,6 +27,28 @@ impl Default for ScheduleConfig {
     }
 }
 
+impl ScheduleConfig {
+    /// Checks the fields: K ≥ 1, a finite s ≥ 0, β_max in (0, 1).
+    pub fn validate(&self) -> Result<(), String> {
+        if self.steps == 0 {
+            return Err("schedule: steps (K) must be at least 1".into());
+        }
+        if !(self.offset.is_finite() && self.offset >= 0.0) {
+            return Err(format!(
+                "schedule: offset must be non-negative, got {}",
+                self.offset
+            ));
+        }
+        if !(self.max_beta > 0.0 && self.max_beta < 1.0) {
+            return Err(format!(
+                "schedule: max_beta must be in (0, 1), got {}",
+                self.max_beta
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// βₜ, αₜ = 1 − βₜ and ᾱₜ = Πₛ≤ₜ αₛ for t = 1…K.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NoiseSchedule {

@@ -90,6 +90,26 @@ impl Default for TrainConfig {
     }
 }
 
+impl TrainConfig {
+    /// Checks the fields (the model's too), so that a bad value is refused before training.
+    pub fn validate(&self) -> Result<()> {
+        self.model.validate()?;
+        self.optimizer.validate()?;
+        if self.batch_size == 0 {
+            return Err(DiffusionError::Config(
+                "batch_size must be at least 1".into(),
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.ema_decay) {
+            return Err(DiffusionError::Config(format!(
+                "ema_decay must be in [0, 1], got {}",
+                self.ema_decay
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// A diffuser being trained.
 pub struct DiffusionTrainer<'a> {
     config: TrainConfig,
@@ -109,6 +129,21 @@ impl<'a> DiffusionTrainer<'a> {
         ids: Vec<usize>,
         device: &Device,
     ) -> Result<Self> {
+        config.validate()?;
+        let finest = config.model.hierarchy.last().copied().unwrap_or(0);
+        if ids.is_empty() || ids.iter().any(|&i| i >= dataset.len()) {
+            return Err(DiffusionError::Config(format!(
+                "{} training trajectories named, of a dataset of {}: name at least one of it",
+                ids.len(),
+                dataset.len()
+            )));
+        }
+        if dataset.horizon() + 1 < finest {
+            return Err(DiffusionError::Config(format!(
+                "trajectories of {} steps cannot hold the finest level's {finest} states",
+                dataset.horizon()
+            )));
+        }
         let d = dataset.num_keypoints() * 3;
         if config.model.unet.state_dim != d {
             return Err(DiffusionError::Config(format!(

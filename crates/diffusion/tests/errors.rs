@@ -64,13 +64,61 @@ fn bad_configs_say_what_is_wrong() {
     let mut c = good.clone();
     c.unet.groups = 3;
     assert!(config_error(&c).contains("groups"));
+    let mut c = good.clone();
+    c.schedule.steps = 0;
+    assert!(config_error(&c).contains("steps (K)"));
+    let mut c = good.clone();
+    c.schedule.max_beta = 1.0;
+    assert!(config_error(&c).contains("max_beta"));
+    let mut c = good.clone();
+    c.condition_noise = f64::NAN;
+    assert!(config_error(&c).contains("condition_noise"));
+    // The training config: zero sizes and NaN rates are refused before any step.
+    let dataset = toy_dataset();
+    let refused = |config: &TrainConfig| -> String {
+        let err = config.validate().expect_err("a bad training config");
+        let from_trainer = DiffusionTrainer::new(config, &dataset, vec![0, 1], &Device::Cpu)
+            .err()
+            .expect("the trainer refuses it too");
+        assert_eq!(err.to_string(), from_trainer.to_string());
+        err.to_string()
+    };
+    assert!(
+        refused(&TrainConfig {
+            batch_size: 0,
+            ..tiny(0)
+        })
+        .contains("batch_size")
+    );
+    assert!(
+        refused(&TrainConfig {
+            ema_decay: 1.5,
+            ..tiny(0)
+        })
+        .contains("ema_decay")
+    );
+    let mut c = tiny(0);
+    c.optimizer.learning_rate = f64::NAN;
+    assert!(refused(&c).contains("learning_rate"));
+    let mut c = tiny(0);
+    c.model.hierarchy = vec![2, 3, 500];
+    let err = DiffusionTrainer::new(&c, &dataset, vec![0, 1], &Device::Cpu)
+        .err()
+        .expect("chains longer than the trajectories");
+    assert!(
+        err.to_string().contains("finest level's 500 states"),
+        "{err}"
+    );
+    let err = DiffusionTrainer::new(&tiny(0), &dataset, vec![], &Device::Cpu)
+        .err()
+        .expect("no training trajectory");
+    assert!(err.to_string().contains("at least one"), "{err}");
     // TOML: unknown keys are refused by name, not ignored.
     let err = toml::from_str::<TrainConfig>("batch_size = 8\nbatchsize = 9\n").unwrap_err();
     assert!(err.to_string().contains("batchsize"), "{err}");
     let err = toml::from_str::<TrainConfig>("[model.unet]\ndim = \"wide\"\n").unwrap_err();
     assert!(err.to_string().contains("dim"), "{err}");
     // The trainer refuses a model whose state size is not the dataset's.
-    let dataset = toy_dataset();
     let mut wrong = tiny(0);
     wrong.model.unet.state_dim = 4;
     wrong.model.unet.global_dim = 8;
@@ -134,6 +182,15 @@ fn bad_checkpoints_name_the_folder_and_the_problem() {
     .unwrap();
     let err = resume_error(dir.path());
     assert!(err.contains("config"), "{err}");
+
+    // A checkpoint whose schedule has no steps: refused when loaded, not a panic in sampling.
+    std::fs::write(&toml_path, text.replace("steps = 10", "steps = 0")).unwrap();
+    let err = resume_error(dir.path());
+    assert!(err.contains("steps (K)"), "{err}");
+    let err = subdiff_diffusion::SubgoalDiffuser::load(dir.path(), &device)
+        .err()
+        .expect("a schedule of no steps");
+    assert!(err.to_string().contains("steps (K)"), "{err}");
 
     // A truncated tensor file.
     std::fs::write(&toml_path, &text).unwrap();

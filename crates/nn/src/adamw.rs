@@ -11,7 +11,7 @@ use candle_core::{CpuStorage, InplaceOp2, Layout, Tensor, backprop::GradStore};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{NnError, Result};
 use crate::params::Params;
 
 /// AdamW's hyper-parameters.
@@ -42,6 +42,35 @@ impl Default for AdamWConfig {
     }
 }
 
+impl AdamWConfig {
+    /// Checks the fields: a positive finite step size and ε, decays in [0, 1), a finite
+    /// non-negative weight decay.
+    pub fn validate(&self) -> Result<()> {
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        let problem = if !positive(self.learning_rate) {
+            Some(format!(
+                "learning_rate must be positive, got {}",
+                self.learning_rate
+            ))
+        } else if !(0.0..1.0).contains(&self.beta1) || !(0.0..1.0).contains(&self.beta2) {
+            Some(format!(
+                "beta1 and beta2 must be in [0, 1), got {} and {}",
+                self.beta1, self.beta2
+            ))
+        } else if !positive(self.epsilon) {
+            Some(format!("epsilon must be positive, got {}", self.epsilon))
+        } else if !(self.weight_decay.is_finite() && self.weight_decay >= 0.0) {
+            Some(format!(
+                "weight_decay must be non-negative, got {}",
+                self.weight_decay
+            ))
+        } else {
+            None
+        };
+        problem.map_or(Ok(()), |p| Err(NnError::Config(format!("optimizer: {p}"))))
+    }
+}
+
 /// The optimiser's state: step count and per-parameter moments, keyed by parameter name.
 pub struct AdamW {
     config: AdamWConfig,
@@ -59,6 +88,7 @@ struct Moments {
 impl AdamW {
     /// Zero moments for every parameter of `params`.
     pub fn new(config: AdamWConfig, params: &Params) -> Result<Self> {
+        config.validate()?;
         let moments = params
             .vars()
             .map(|(name, var)| {

@@ -16,6 +16,9 @@ pub enum NnError {
         /// The cause.
         source: std::io::Error,
     },
+    /// A hyper-parameter out of its range.
+    #[error("{0}")]
+    Config(String),
     /// Tensors of shapes an op cannot take.
     #[error("{0}")]
     Shape(String),

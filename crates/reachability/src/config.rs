@@ -85,6 +85,9 @@ impl ReachabilityConfig {
         if self.holdout_every < 2 {
             return Err("holdout_every must be at least 2".into());
         }
-        Ok(())
+        if !(self.horizon.is_finite() && self.horizon > 0.0) {
+            return Err(format!("horizon must be positive, got {}", self.horizon));
+        }
+        self.optimizer.validate().map_err(|e| e.to_string())
     }
 }

@@ -8,7 +8,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use subdiff_dataset::Dataset;
 
-use crate::error::Result;
+use crate::error::{ReachabilityError, Result};
 use crate::model::ReachabilityModel;
 use crate::pairs::{evaluation_pairs, split};
 
@@ -43,6 +43,14 @@ pub fn evaluate(
 ) -> Result<Evaluation> {
     let config = model.config();
     let ids = split(dataset, config.holdout_every, true);
+    if ids.is_empty() || dataset.horizon() < 1 {
+        return Err(ReachabilityError::Mismatch(format!(
+            "the dataset has {} trajectories of {} steps: evaluation needs at least 2 (one \
+             held out) of at least 1 step",
+            dataset.len(),
+            dataset.horizon()
+        )));
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let batch = evaluation_pairs(dataset, &ids, count, config.bins, &mut rng);
     let predicted = model.distance(&batch.a, &batch.b)?;

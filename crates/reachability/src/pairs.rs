@@ -21,11 +21,18 @@ pub struct PairBatch {
 }
 
 /// The trajectory indices used for training (all but every `holdout_every`-th) or for
-/// evaluation (those).
+/// evaluation (those). A dataset of fewer than `holdout_every` trajectories (but at least two)
+/// holds out its last one, so that there is always something to evaluate on.
 pub fn split(dataset: &Dataset, holdout_every: usize, held_out: bool) -> Vec<usize> {
-    (0..dataset.len())
-        .filter(|i| (i % holdout_every == holdout_every - 1) == held_out)
-        .collect()
+    let n = dataset.len();
+    let is_held_out = |i: usize| {
+        if n < holdout_every {
+            n >= 2 && i == n - 1
+        } else {
+            i % holdout_every == holdout_every - 1
+        }
+    };
+    (0..n).filter(|&i| is_held_out(i) == held_out).collect()
 }
 
 /// Samples `count` training pairs from the trajectories `ids`.

@@ -31,12 +31,16 @@ impl<'a> Trainer<'a> {
     /// A fresh model with its normaliser fit on the training trajectories of `dataset`.
     pub fn new(config: &ReachabilityConfig, dataset: &'a Dataset, device: &Device) -> Result<Self> {
         config.validate().map_err(ReachabilityError::Config)?;
-        let train_ids = split(dataset, config.holdout_every, false);
-        if train_ids.is_empty() || dataset.horizon() < 2 {
-            return Err(ReachabilityError::Mismatch(
-                "the dataset has too few trajectories or steps to train on".into(),
-            ));
+        if dataset.len() < 2 || dataset.horizon() < 2 {
+            return Err(ReachabilityError::Mismatch(format!(
+                "the dataset has {} trajectories of {} steps: training needs at least 2 of at \
+                 least 2 steps (one trajectory is held out for evaluation)",
+                dataset.len(),
+                dataset.horizon()
+            )));
         }
+        // With holdout_every ≥ 2 (validated), at least one trajectory is left to train on.
+        let train_ids = split(dataset, config.holdout_every, false);
         let dim = dataset.num_keypoints() * 3;
         let states = train_ids
             .iter()

@@ -7,6 +7,11 @@ use subdiff_dataset::{Dataset, DatasetMeta, Trajectory};
 use subdiff_reachability::{ReachabilityConfig, ReachabilityModel, Trainer, evaluate, soft_min};
 
 fn line_dataset() -> Dataset {
+    line_dataset_of(40)
+}
+
+/// `count` trajectories of a point moving 1 cm a step along its own line.
+fn line_dataset_of(count: u64) -> Dataset {
     let meta = DatasetMeta {
         task: "line".into(),
         timestep: 0.01,
@@ -16,7 +21,7 @@ fn line_dataset() -> Dataset {
     };
     let horizon = 60;
     let mut dataset = Dataset::new(meta, horizon, 0).unwrap();
-    for id in 0..40u64 {
+    for id in 0..count {
         // Each trajectory starts elsewhere and moves 1 cm a step along its own direction.
         let angle = id as f64 * 0.7;
         let start = [
@@ -182,4 +187,23 @@ fn bad_configs_and_checkpoints_are_refused_with_a_reason() {
             .contains("a `diffuser` checkpoint, not `reachability`"),
         "{err}"
     );
+}
+
+#[test]
+fn a_dataset_smaller_than_the_holdout_period_holds_out_its_last_trajectory() {
+    let device = Device::Cpu;
+    // holdout_every = 5: 3 trajectories held out nothing before, and evaluation panicked.
+    let small = line_dataset_of(3);
+    let mut trainer = Trainer::new(&config(4), &small, &device).unwrap();
+    for _ in 0..4 {
+        assert!(trainer.step().unwrap().is_finite());
+    }
+    let e = evaluate(trainer.model(), &small, 200, 1).unwrap();
+    assert!(e.pairs > 0 && e.mae.is_finite(), "{e:?}");
+
+    let single = line_dataset_of(1);
+    let err = Trainer::new(&config(4), &single, &device).err().unwrap();
+    assert!(err.to_string().contains("at least 2"), "{err}");
+    let err = evaluate(trainer.model(), &single, 200, 1).err().unwrap();
+    assert!(err.to_string().contains("at least 2"), "{err}");
 }
