@@ -109,8 +109,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         dataset.len() as f64 / seconds,
         rayon::current_num_threads()
     );
-    let state_len = task.model().num_keypoints() * 3;
-    if let Ok(set) = TestSet::read(task.test_set_path(), task.name(), state_len) {
+    if let Ok(set) = TestSet::read(task.test_set_path(), task.as_ref()) {
         print_coverage(&set, &dataset);
     }
     Ok(())
@@ -140,7 +139,15 @@ pub fn coverage_report(args: &CoverageArgs) -> Result<()> {
     let dataset = Dataset::read(&args.dataset)?;
     let task = task_by_name(&dataset.meta().task)?;
     let path = args.pairs.clone().unwrap_or_else(|| task.test_set_path());
-    let set = TestSet::read(&path, task.name(), dataset.num_keypoints() * 3)?;
+    anyhow::ensure!(
+        dataset.num_keypoints() == task.model().num_keypoints(),
+        "{}: {} keypoints a state, but the {} task has {}",
+        args.dataset.display(),
+        dataset.num_keypoints(),
+        task.name(),
+        task.model().num_keypoints()
+    );
+    let set = TestSet::read(&path, task.as_ref())?;
     print_coverage(&set, &dataset);
     Ok(())
 }

@@ -39,11 +39,7 @@ pub struct DemoArgs {
 /// Runs the demo.
 pub fn run(args: &DemoArgs) -> Result<()> {
     let task = RopeTask::new()?;
-    let set = TestSet::read(
-        task.test_set_path(),
-        task.name(),
-        task.model().num_keypoints() * 3,
-    )?;
+    let set = TestSet::read(task.test_set_path(), &task)?;
     let pair = set
         .pairs
         .iter()

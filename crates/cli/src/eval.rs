@@ -54,8 +54,7 @@ pub struct EvalArgs {
 /// when it names any.
 pub fn read_pairs(task: &dyn Task, pairs: Option<&Path>, only: &[String]) -> Result<TestSet> {
     let path = pairs.map_or_else(|| task.test_set_path(), Path::to_path_buf);
-    let state_len = task.model().num_keypoints() * 3;
-    let mut set = TestSet::read(&path, task.name(), state_len)?;
+    let mut set = TestSet::read(&path, task)?;
     if !only.is_empty() {
         set.pairs.retain(|p| only.contains(&p.name));
         if set.pairs.is_empty() {

@@ -30,17 +30,12 @@ pub fn run(args: &TestSetArgs) -> Result<()> {
     };
     for pair in &pairs {
         let episode = task.episode(pair)?;
-        let mut sim = subdiff_dynamics::Simulator::new(task.model())?;
-        sim.restore(&episode.start)?;
-        let start = sim.observe().stacked_keypoints();
-        let steps = pair
-            .goal_script
-            .controls(sim.observe().gripper, task.model().control().max_delta)
-            .len();
+        let start = &episode.goal_path[0];
+        let steps = episode.goal_path.len() - 1;
         println!(
             "{:>16}: start {:5.1} cm from the goal; the script reaches it in {steps} steps",
             pair.name,
-            distance_cm(&start, &pair.goal)
+            distance_cm(start, &pair.goal)
         );
     }
     let path = args.out.clone().unwrap_or_else(|| {

@@ -276,6 +276,33 @@ fn eval_writes_its_reports_and_bad_input_is_one_clear_error() {
             && message.matches("error:").count() == 1,
         "{message}"
     );
+
+    // A script that would play for ever (it ran the machine out of memory) is refused on read.
+    let rope = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/testsets/rope.toml"),
+    )
+    .unwrap();
+    std::fs::write(
+        &bad,
+        rope.replacen("settle = 20", "settle = 100000000000", 1),
+    )
+    .unwrap();
+    let run = subdiff(
+        &[
+            "eval",
+            "--task",
+            "rope",
+            "--pairs",
+            &bad.display().to_string(),
+        ],
+        dir.path(),
+    );
+    let message = text(&run);
+    assert!(!run.status.success(), "{message}");
+    assert!(
+        message.contains("bad.toml") && message.contains("limit of 200 control steps"),
+        "{message}"
+    );
 }
 
 #[test]

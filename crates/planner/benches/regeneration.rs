@@ -24,8 +24,7 @@ fn regeneration(c: &mut Criterion) {
             continue;
         };
         let task = task_by_name(name).unwrap();
-        let set =
-            TestSet::read(task.test_set_path(), name, task.model().num_keypoints() * 3).unwrap();
+        let set = TestSet::read(task.test_set_path(), task.as_ref()).unwrap();
         let episode = task.episode(&set.pairs[0]).unwrap();
         let start: Vec<f32> = episode.goal_path[0].iter().map(|&v| v as f32).collect();
         let goal: Vec<f32> = episode.goal.iter().map(|&v| v as f32).collect();

@@ -15,7 +15,7 @@
 //! use subdiff_tasks::{RopeTask, Task, TestSet, metric::distance_cm};
 //!
 //! let task = RopeTask::new()?;
-//! let set = TestSet::read(task.test_set_path(), "rope", 30)?;
+//! let set = TestSet::read(task.test_set_path(), &task)?;
 //! let pair = &set.pairs[0]; // the circle
 //! let episode = task.episode(pair)?;
 //! let mut sim = Simulator::new(task.model())?;
@@ -47,6 +47,6 @@ pub use planner::{Generation, PlanStep, Planner, PlannerError};
 pub use random_policy::{RandomPolicyConfig, collect_trajectory};
 pub use rope::{ROPE_LENGTH, RopeTask};
 pub use runner::{EpisodeRecord, StepRecord, run_episode};
-pub use script::Script;
+pub use script::{MAX_START_STEPS, REACH_MARGIN, Script};
 pub use task::{Aabb, Check, Episode, Outcome, Task, assets_dir, task_by_name};
 pub use testset::{TestPair, TestSet};

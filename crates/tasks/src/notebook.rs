@@ -22,7 +22,7 @@ use subdiff_dynamics::{Model, PhysicsState, Simulator};
 use subdiff_sdf::{Scene, Shape, SignedDistance};
 
 use crate::error::{Result, TaskError};
-use crate::script::{Script, jitter};
+use crate::script::{MAX_START_STEPS, Script, jitter};
 use crate::task::{Aabb, Check, Outcome, Task, load_model};
 use crate::testset::TestPair;
 
@@ -164,7 +164,7 @@ impl Task for NotebookTask {
             waypoints: Vec::new(),
             settle: 25,
         }
-        .play("collection start", &mut sim, usize::MAX)?;
+        .play("collection start", &mut sim, MAX_START_STEPS)?;
         Ok((sim.state(), scene))
     }
 
@@ -224,7 +224,7 @@ impl Task for NotebookTask {
                 let start = drag_script(&mut rng);
                 let mut sim = self.start(seed)?;
                 let name = format!("pick-lay-close-{i}");
-                start.play(&name, &mut sim, usize::MAX)?;
+                start.play(&name, &mut sim, MAX_START_STEPS)?;
                 let grip = sim.observe().gripper;
                 let waypoints = pick_lay_close(grip, &mut rng);
                 let goal_script = Script {

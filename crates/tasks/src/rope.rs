@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use subdiff_dynamics::{Model, Simulator};
 
 use crate::error::Result;
-use crate::script::{Script, jitter};
+use crate::script::{MAX_START_STEPS, Script, jitter};
 use crate::task::{Aabb, Task, load_model};
 use crate::testset::TestPair;
 
@@ -82,7 +82,7 @@ impl Task for RopeTask {
                 let start = script(design.start, seed, 15);
                 let goal_script = script(design.goal, seed.wrapping_mul(7919), 20);
                 let mut sim = Simulator::new(&self.model)?;
-                start.play(design.name, &mut sim, usize::MAX)?;
+                start.play(design.name, &mut sim, MAX_START_STEPS)?;
                 goal_script.play(design.name, &mut sim, self.episode_limit())?;
                 Ok(TestPair {
                     name: design.name.to_string(),
@@ -142,7 +142,7 @@ fn validation_pair(task: &RopeTask, i: usize) -> Result<TestPair> {
             settle: 20,
         };
         let mut sim = Simulator::new(&task.model)?;
-        if start.play("validation", &mut sim, usize::MAX).is_err() {
+        if start.play("validation", &mut sim, MAX_START_STEPS).is_err() {
             continue; // diverged
         }
         let from = sim.observe().stacked_keypoints();

@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use subdiff_dynamics::{ControlConfig, Model, PhysicsState, Simulator};
 use subdiff_sdf::Scene;
 
-use crate::error::Result;
+use crate::error::{Result, TaskError};
+use crate::script::MAX_START_STEPS;
 use crate::testset::TestPair;
 
 /// The assets folder: `SUBDIFF_ASSETS` if set, else the repository's `assets/`.
@@ -105,6 +106,17 @@ pub trait Task: Send + Sync {
     /// The box in which the random policy samples gripper targets.
     fn workspace(&self) -> Aabb;
 
+    /// The box a test pair's scripts must keep their waypoints in: the workspace grown by
+    /// [`REACH_MARGIN`](crate::script::REACH_MARGIN) on every side.
+    fn script_reach(&self) -> Aabb {
+        let Aabb { min, max } = self.workspace();
+        let margin = crate::script::REACH_MARGIN;
+        Aabb {
+            min: min.map(|x| x - margin),
+            max: max.map(|x| x + margin),
+        }
+    }
+
     /// Whether the random policy may send the gripper to `point` (of the workspace box):
     /// by default, any point; tasks add reach limits. Points inside obstacles are rejected
     /// separately.
@@ -143,7 +155,7 @@ pub trait Task: Send + Sync {
     /// holds): made like the test pairs but by other rules and seeds, for choosing settings
     /// without touching the test set. By default the task has none.
     fn generate_validation_pairs(&self) -> Result<Vec<TestPair>> {
-        Err(crate::error::TaskError::TestSet {
+        Err(TaskError::TestSet {
             path: self.test_set_path(),
             problem: format!("the {} task has no validation set", self.name()),
         })
@@ -160,12 +172,20 @@ pub trait Task: Send + Sync {
     /// goal script from there to record the goal path.
     fn episode(&self, pair: &TestPair) -> Result<Episode> {
         let mut sim = self.start(pair.seed)?;
-        pair.start.play(&pair.name, &mut sim, usize::MAX)?;
+        pair.start.play(&pair.name, &mut sim, MAX_START_STEPS)?;
         let (start, scene) = (sim.state(), sim.scene()?);
         let mut goal_path = vec![sim.observe().stacked_keypoints()];
         let controls = pair
             .goal_script
-            .controls(sim.observe().gripper, self.model().control().max_delta);
+            .controls(
+                sim.observe().gripper,
+                self.model().control().max_delta,
+                self.episode_limit(),
+            )
+            .map_err(|problem| TaskError::Script {
+                name: pair.name.clone(),
+                problem,
+            })?;
         for u in controls {
             sim.step(u)?;
             goal_path.push(sim.observe().stacked_keypoints());
@@ -193,6 +213,6 @@ pub fn task_by_name(name: &str) -> Result<Box<dyn Task>> {
     match name {
         "rope" => Ok(Box::new(crate::rope::RopeTask::new()?)),
         "notebook" => Ok(Box::new(crate::notebook::NotebookTask::new()?)),
-        other => Err(crate::error::TaskError::UnknownTask(other.to_string())),
+        other => Err(TaskError::UnknownTask(other.to_string())),
     }
 }

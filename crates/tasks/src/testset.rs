@@ -8,8 +8,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use subdiff_dynamics::Simulator;
+
 use crate::error::{Result, TaskError};
-use crate::script::Script;
+use crate::script::{MAX_START_STEPS, Script};
+use crate::task::Task;
 
 /// One start/goal pair.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -27,6 +30,31 @@ pub struct TestPair {
     pub goal: Vec<f64>,
 }
 
+impl TestPair {
+    /// Checks both scripts (see [`TestSet::read`]); `initial` is the gripper's position in the
+    /// model's initial state, where the start script begins.
+    fn check_scripts(&self, task: &dyn Task, initial: [f64; 3]) -> Result<(), String> {
+        let reach = task.script_reach();
+        let max_delta = task.model().control().max_delta;
+        let scripts = [
+            ("start", &self.start, initial, MAX_START_STEPS),
+            (
+                "goal_script",
+                &self.goal_script,
+                self.start.end(initial),
+                task.episode_limit(),
+            ),
+        ];
+        for (name, script, from, limit) in scripts {
+            script
+                .check_reach(&reach)
+                .and_then(|()| script.controls(from, max_delta, limit).map(drop))
+                .map_err(|p| format!("{name}: {p}"))?;
+        }
+        Ok(())
+    }
+}
+
 /// The test pairs of one task.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -38,9 +66,11 @@ pub struct TestSet {
 }
 
 impl TestSet {
-    /// Reads a test set, checking that it belongs to `task` and that goals have `state_len`
-    /// values.
-    pub fn read(path: impl AsRef<Path>, task: &str, state_len: usize) -> Result<Self> {
+    /// Reads a test set of `task`, checking every pair before any runs: goals of the task's
+    /// K × 3 finite values; scripts with finite waypoints inside the task's
+    /// [`script_reach`](Task::script_reach), the start script within [`MAX_START_STEPS`] and
+    /// the goal script within the episode limit.
+    pub fn read(path: impl AsRef<Path>, task: &dyn Task) -> Result<Self> {
         let path = path.as_ref();
         let problem = |problem: String| TaskError::TestSet {
             path: path.to_path_buf(),
@@ -51,15 +81,18 @@ impl TestSet {
             source,
         })?;
         let set: Self = toml::from_str(&text).map_err(|err| problem(err.to_string()))?;
-        if set.task != task {
+        if set.task != task.name() {
             return Err(problem(format!(
-                "a test set of task `{}`, not `{task}`",
-                set.task
+                "a test set of task `{}`, not `{}`",
+                set.task,
+                task.name()
             )));
         }
         if set.pairs.is_empty() {
             return Err(problem("no pairs".into()));
         }
+        let state_len = task.model().num_keypoints() * 3;
+        let initial = Simulator::new(task.model())?.observe().gripper;
         for pair in &set.pairs {
             if pair.goal.len() != state_len || !pair.goal.iter().all(|x| x.is_finite()) {
                 return Err(problem(format!(
@@ -67,6 +100,8 @@ impl TestSet {
                     pair.name
                 )));
             }
+            pair.check_scripts(task, initial)
+                .map_err(|p| problem(format!("pair `{}`: {p}", pair.name)))?;
         }
         Ok(set)
     }

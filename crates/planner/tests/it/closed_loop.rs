@@ -22,7 +22,7 @@ fn small_mppi() -> MppiConfig {
 }
 
 fn episode(task: &RopeTask, seed: u64) -> Episode {
-    let set = TestSet::read(task.test_set_path(), "rope", 30).unwrap();
+    let set = TestSet::read(task.test_set_path(), task).unwrap();
     let mut episode = task.episode(&set.pairs[4]).unwrap();
     episode.seed = seed;
     episode

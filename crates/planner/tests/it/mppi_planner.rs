@@ -6,7 +6,7 @@ use subdiff_tasks::{RopeTask, Task, TestSet, run_episode};
 
 fn run(seed: u64) -> Vec<f64> {
     let task = RopeTask::new().unwrap();
-    let set = TestSet::read(task.test_set_path(), "rope", 30).unwrap();
+    let set = TestSet::read(task.test_set_path(), &task).unwrap();
     let mut episode = task.episode(&set.pairs[4]).unwrap();
     episode.seed = seed;
     let config = MppiConfig {

@@ -20,7 +20,7 @@ fn script_controls_reach_each_waypoint_within_the_step_bound() {
         waypoints: vec![[0.1, 0.0, 0.0], [0.1, 0.05, 0.0]],
         settle: 3,
     };
-    let controls = script.controls([0.0; 3], 0.02);
+    let controls = script.controls([0.0; 3], 0.02, 11).unwrap();
     assert_eq!(controls.len(), 5 + 3 + 3);
     assert!(
         controls

@@ -8,7 +8,7 @@ use subdiff_tasks::{NotebookTask, Task, TestSet};
 #[test]
 fn every_stored_goal_is_a_closed_notebook_on_the_table_reached_by_its_script() {
     let task = NotebookTask::new().unwrap();
-    let set = TestSet::read(task.test_set_path(), "notebook", 30).unwrap();
+    let set = TestSet::read(task.test_set_path(), &task).unwrap();
     assert_eq!(set.pairs.len(), 10);
     for pair in &set.pairs {
         let episode = task.episode(pair).unwrap();
@@ -26,7 +26,8 @@ fn every_stored_goal_is_a_closed_notebook_on_the_table_reached_by_its_script() {
         );
         let controls = pair
             .goal_script
-            .controls(start.gripper, task.model().control().max_delta);
+            .controls(start.gripper, task.model().control().max_delta, usize::MAX)
+            .unwrap();
         assert!(
             controls.len() <= 350,
             "{}: {} steps",

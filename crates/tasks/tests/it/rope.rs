@@ -2,10 +2,10 @@
 
 use subdiff_dynamics::Simulator;
 use subdiff_tasks::metric::distance_cm;
-use subdiff_tasks::{RopeTask, Task, TaskError, TestSet, task_by_name};
+use subdiff_tasks::{NotebookTask, RopeTask, Task, TaskError, TestSet, task_by_name};
 
 fn test_set(task: &RopeTask) -> TestSet {
-    TestSet::read(task.test_set_path(), "rope", 30).unwrap()
+    TestSet::read(task.test_set_path(), task).unwrap()
 }
 
 #[test]
@@ -60,7 +60,7 @@ fn the_stored_test_set_is_what_the_generator_produces() {
 #[test]
 fn the_stored_validation_set_is_what_its_rules_produce_and_apart_from_the_test_set() {
     let task = RopeTask::new().unwrap();
-    let stored = TestSet::read(task.validation_set_path(), "rope", 30).unwrap();
+    let stored = TestSet::read(task.validation_set_path(), &task).unwrap();
     let generated = task.generate_validation_pairs().unwrap();
     assert_eq!(stored.pairs.len(), 10);
     let test = test_set(&task);
@@ -111,15 +111,56 @@ fn test_sets_of_another_task_or_shape_are_refused() {
     let mut set = test_set(&task);
     set.write(&path).unwrap();
     assert!(matches!(
-        TestSet::read(&path, "notebook", 30),
+        TestSet::read(&path, &NotebookTask::new().unwrap()),
         Err(TaskError::TestSet { .. })
     ));
     set.pairs[0].goal.pop();
     set.write(&path).unwrap();
-    let err = TestSet::read(&path, "rope", 30).unwrap_err().to_string();
+    let err = TestSet::read(&path, &task).unwrap_err().to_string();
     assert!(err.contains("the goal needs 30 finite values"), "{err}");
     assert!(matches!(
         task_by_name("pancake"),
         Err(TaskError::UnknownTask(_))
     ));
+}
+
+#[test]
+fn scripts_that_are_not_finite_out_of_reach_or_endless_are_refused_when_read() {
+    let task = RopeTask::new().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("set.toml");
+    let read_error = |edit: &dyn Fn(&mut TestSet)| -> String {
+        let mut set = test_set(&task);
+        edit(&mut set);
+        set.write(&path).unwrap();
+        match TestSet::read(&path, &task) {
+            Err(err @ TaskError::TestSet { .. }) => err.to_string(),
+            other => panic!("expected a test-set error, got {other:?}"),
+        }
+    };
+    // Each of these looped or allocated until the machine ran out of memory when played.
+    let err = read_error(&|set| set.pairs[0].goal_script.waypoints[0][0] = f64::NAN);
+    assert!(
+        err.contains("goal_script") && err.contains("not finite"),
+        "{err}"
+    );
+    let err = read_error(&|set| set.pairs[1].start.waypoints.push([0.0, 1e12, 0.01]));
+    assert!(
+        err.contains("start") && err.contains("outside the task's reach"),
+        "{err}"
+    );
+    let err = read_error(&|set| set.pairs[2].goal_script.settle = 100_000_000_000);
+    assert!(err.contains("limit of 200 control steps"), "{err}");
+    let err = read_error(&|set| set.pairs[2].start.settle = 100_000_000_000);
+    assert!(err.contains("limit of 2000 control steps"), "{err}");
+    assert!(
+        err.contains(&format!("pair `{}`", test_set(&task).pairs[2].name)),
+        "{err}"
+    );
+    // Scripts of valid pairs may reach beyond the random policy's workspace, within the margin.
+    let beyond = task.workspace().max[0] + 0.3;
+    let mut set = test_set(&task);
+    set.pairs[0].start.waypoints.push([beyond, 0.0, 0.01]);
+    set.write(&path).unwrap();
+    assert!(TestSet::read(&path, &task).is_ok());
 }

@@ -43,12 +43,15 @@ impl Planner for Replay {
 #[test]
 fn the_runner_records_the_metric_at_every_step() {
     let task = RopeTask::new().unwrap();
-    let set = TestSet::read(task.test_set_path(), "rope", 30).unwrap();
+    let set = TestSet::read(task.test_set_path(), &task).unwrap();
     let pair = &set.pairs[2];
     let episode = task.episode(pair).unwrap();
     let mut sim = subdiff_dynamics::Simulator::new(task.model()).unwrap();
     sim.restore(&episode.start).unwrap();
-    let controls = pair.goal_script.controls(sim.observe().gripper, 0.02);
+    let controls = pair
+        .goal_script
+        .controls(sim.observe().gripper, 0.02, task.episode_limit())
+        .unwrap();
     let controls_len = controls.len();
     let mut planner = Replay {
         controls,
