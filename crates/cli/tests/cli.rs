@@ -256,17 +256,17 @@ fn eval_writes_its_reports_and_bad_input_is_one_clear_error() {
     assert_eq!(csv.lines().count(), 1 + 4); // header, start and 3 steps
 
     let bad = dir.path().join("bad.toml");
+    let bad_pairs = [
+        "eval",
+        "--task",
+        "rope",
+        "--pairs",
+        &bad.display().to_string(),
+    ]
+    .map(String::from);
+    let eval_bad = || subdiff(&bad_pairs.each_ref().map(String::as_str), dir.path());
     std::fs::write(&bad, "task = \"rope\"\npairs = 3\n").unwrap();
-    let run = subdiff(
-        &[
-            "eval",
-            "--task",
-            "rope",
-            "--pairs",
-            &bad.display().to_string(),
-        ],
-        dir.path(),
-    );
+    let run = eval_bad();
     assert!(!run.status.success());
     let message = text(&run);
     assert!(
@@ -287,16 +287,7 @@ fn eval_writes_its_reports_and_bad_input_is_one_clear_error() {
         rope.replacen("settle = 20", "settle = 100000000000", 1),
     )
     .unwrap();
-    let run = subdiff(
-        &[
-            "eval",
-            "--task",
-            "rope",
-            "--pairs",
-            &bad.display().to_string(),
-        ],
-        dir.path(),
-    );
+    let run = eval_bad();
     let message = text(&run);
     assert!(!run.status.success(), "{message}");
     assert!(
