@@ -30,8 +30,8 @@ pub struct CollectArgs {
     /// The output file (default: runs/data/<task>.safetensors, or <task>.shard-i-of-n...).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Worker threads; 0 = one per core.
-    #[arg(long, default_value_t = 0)]
+    /// Worker threads; 0 = one per core (at most 1024).
+    #[arg(long, default_value_t = 0, value_parser = crate::threads::parse)]
     threads: usize,
     /// Trajectories per chunk file (what an interruption can lose at most).
     #[arg(long, default_value_t = 250)]
@@ -101,7 +101,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
     })?;
     bar.finish_and_clear();
     let seconds = began.elapsed().as_secs_f64();
-    println!(
+    say!(
         "wrote {}: {} trajectories x {} steps in {seconds:.1} s ({:.1} trajectories/s, {} threads)",
         out.display(),
         dataset.len(),
@@ -117,9 +117,9 @@ pub fn run(args: &CollectArgs) -> Result<()> {
 
 fn print_coverage(set: &TestSet, dataset: &Dataset) {
     let goals: Vec<Vec<f64>> = set.pairs.iter().map(|p| p.goal.clone()).collect();
-    println!("coverage: distance from each test goal to the nearest dataset state");
+    say!("coverage: distance from each test goal to the nearest dataset state");
     for (pair, d) in set.pairs.iter().zip(coverage(dataset, &goals)) {
-        println!("{:>16}: {d:6.2} cm", pair.name);
+        say!("{:>16}: {d:6.2} cm", pair.name);
     }
 }
 
@@ -175,7 +175,7 @@ pub fn merge(args: &MergeArgs) -> Result<()> {
         bail!("the shards hold no trajectory");
     }
     merged.write(&args.out)?;
-    println!(
+    say!(
         "wrote {}: {} trajectories",
         args.out.display(),
         merged.len()

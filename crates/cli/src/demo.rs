@@ -28,8 +28,8 @@ pub struct DemoArgs {
     /// Control steps (default: the task's limit, 200).
     #[arg(long)]
     steps: Option<usize>,
-    /// Rollout threads; 0 = one per core.
-    #[arg(long, default_value_t = 0)]
+    /// Rollout threads; 0 = one per core (at most 1024).
+    #[arg(long, default_value_t = 0, value_parser = crate::threads::parse)]
     threads: usize,
     /// The output folder.
     #[arg(long, default_value = "runs/demo")]
@@ -46,7 +46,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         .find(|p| p.name == args.pair)
         .with_context(|| format!("no rope pair named `{}`", args.pair))?;
     let model = task.model();
-    println!(
+    say!(
         "rope pair `{}`: {} keypoints, {} ms control steps, {} with MPPI's K = 80, H = 10",
         pair.name,
         model.num_keypoints(),
@@ -66,10 +66,10 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         // The step planned at t (the last one for the final state).
         let planned = record.steps.get(t).or(record.steps.last());
         let subgoals = planned.map_or(0, |s| s.subgoals);
-        println!("  step {t:>3}: {d:6.2} cm from the goal, {subgoals} subgoals followed");
+        say!("  step {t:>3}: {d:6.2} cm from the goal, {subgoals} subgoals followed");
     }
     let steps = record.distances_cm.len() - 1;
-    println!(
+    say!(
         "after {steps} steps ({:.1} s planning, of which {:.1} s generating subgoals; {:.0} ms a step): minimum distance {:.2} cm",
         record.planning_time.as_secs_f64(),
         record.generation_seconds(),
@@ -84,7 +84,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         std::slice::from_ref(&record),
     )?;
     episode_plot::write(&args.out.join("episode.svg"), &record)?;
-    println!(
+    say!(
         "wrote {}/{{results.json,distances.csv,plot.svg,episode.svg}}",
         args.out.display()
     );

@@ -42,8 +42,8 @@ pub struct EvalArgs {
     /// Control steps per episode (default: the task's limit).
     #[arg(long)]
     steps: Option<usize>,
-    /// Rollout threads; 0 = one per core.
-    #[arg(long, default_value_t = 0)]
+    /// Rollout threads; 0 = one per core (at most 1024).
+    #[arg(long, default_value_t = 0, value_parser = crate::threads::parse)]
     threads: usize,
     /// The output folder (default: runs/eval/<task>-<method>).
     #[arg(long)]
@@ -148,7 +148,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
                 }
             });
             bar.suspend(|| {
-                println!(
+                say!(
                     "{:>16} seed {seed}: min distance {:5.2} cm (final {:5.2} cm; {:.1} s generating, {:.1} s planning){checks}",
                     record.name,
                     record.min_distance_cm(),
@@ -163,7 +163,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     bar.finish_and_clear();
     let (mean, std) = report::write(&out, task.name(), planner.name(), &args.seeds, &records)
         .with_context(|| format!("writing {}", out.display()))?;
-    println!(
+    say!(
         "{} on {}: {mean:.2} ± {std:.2} cm over {} pairs × {} seeds (minimum distance to the goal, as in Table 1)",
         planner.name(),
         task.name(),
@@ -176,9 +176,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         .collect();
     if !outcomes.is_empty() {
         let successes = outcomes.iter().filter(|&&s| s).count();
-        println!("task success: {successes} of {} episodes", outcomes.len());
+        say!("task success: {successes} of {} episodes", outcomes.len());
     }
-    println!(
+    say!(
         "wrote {}/{{results.json,distances.csv,plot.svg}}",
         out.display()
     );

@@ -80,7 +80,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     };
     let path = args.out.join("provenance.toml");
     report::atomic_write(&path, toml::to_string(&provenance)?.as_bytes())?;
-    println!(
+    say!(
         "exported {} to {} (diffuser at step {}, reachability at step {}); provenance in {}",
         run.display(),
         args.out.display(),

@@ -1,6 +1,9 @@
 //! `subdiff`: the Subgoal Diffuser's command line. Argument parsing and reporting only; the
 //! algorithms live in the library crates.
 
+#[macro_use]
+mod output;
+
 mod collect;
 mod curve;
 mod demo;
@@ -11,6 +14,7 @@ mod fonts;
 mod report;
 mod sample;
 mod testset;
+mod threads;
 mod train;
 
 use clap::{Parser, Subcommand};

@@ -167,7 +167,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
     )?;
     bar.finish_and_clear();
 
-    println!(
+    say!(
         "{} truncations (≥ {} steps) of the {} held-out trajectories of {}; {} chains each, {sampler:?}, level {level} ({} states) at even positions; models {}",
         truncations.len(),
         args.min_steps,
@@ -181,17 +181,24 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         "rope" => "link-length err cm",
         _ => "cover rigidity err cm",
     };
-    println!(
+    say!(
         "{:<14} {:>14} {:>16} {:>22} {:>12}",
-        "chain", "error cm", "best-of-N cm", shape_name, "largest d̂"
+        "chain",
+        "error cm",
+        "best-of-N cm",
+        shape_name,
+        "largest d̂"
     );
     for (name, row) in [
         ("diffuser", &diffuser_row),
         ("straight line", &straight_row),
     ] {
-        println!(
+        say!(
             "{name:<14} {:>14.2} {:>16.2} {:>22.3} {:>12.2}",
-            row.mean.error_cm, row.best_error_cm, row.mean.shape_cm, row.mean.largest_distance
+            row.mean.error_cm,
+            row.best_error_cm,
+            row.mean.shape_cm,
+            row.mean.largest_distance
         );
     }
     let out = args.out.clone().unwrap_or_else(|| run.join("quality.json"));
@@ -206,6 +213,6 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         straight_line: straight_row,
     };
     report::atomic_write(&out, &serde_json::to_vec_pretty(&quality)?)?;
-    println!("table in {}", out.display());
+    say!("table in {}", out.display());
     Ok(())
 }

@@ -32,7 +32,7 @@ pub fn run(args: &TestSetArgs) -> Result<()> {
         let episode = task.episode(pair)?;
         let start = &episode.goal_path[0];
         let steps = episode.goal_path.len() - 1;
-        println!(
+        say!(
             "{:>16}: start {:5.1} cm from the goal; the script reaches it in {steps} steps",
             pair.name,
             distance_cm(start, &pair.goal)
@@ -50,6 +50,6 @@ pub fn run(args: &TestSetArgs) -> Result<()> {
         pairs,
     }
     .write(&path)?;
-    println!("wrote {}", path.display());
+    say!("wrote {}", path.display());
     Ok(())
 }

@@ -111,7 +111,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             saved == config.reachability,
             &config_path,
         )?;
-        println!(
+        say!(
             "resuming {} at step {}",
             reachability_dir.display(),
             trainer.steps()
@@ -130,7 +130,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             ..trainer.config().clone()
         };
         ensure_same_run(&diffuser_dir, saved == diffusion, &config_path)?;
-        println!(
+        say!(
             "resuming {} at step {}",
             diffuser_dir.display(),
             trainer.steps()
@@ -140,7 +140,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         DiffusionTrainer::new(&diffusion, &dataset, ids, &device)
             .with_context(|| format!("{}", dataset_path.display()))?
     };
-    println!(
+    say!(
         "reachability: {} parameters, {} bins, {} steps of {} pairs from {} ({} trajectories)",
         trainer.model().params().count(),
         config.reachability.bins,
@@ -156,10 +156,10 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         config.reachability.steps as u64,
         config.checkpoint_every,
     )?;
-    println!("validation of the soft-minimum temperature α (held-out pairs):");
+    say!("validation of the soft-minimum temperature α (held-out pairs):");
     for alpha in [1.0, 2.0, 4.0, 8.0, 16.0] {
         let e = evaluate(&trainer.model().with_temperature(alpha), &dataset, 4000, 1)?;
-        println!(
+        say!(
             "  α = {alpha:>4}: MAE {:5.2} steps ({:3.0}% better than a constant), precision {:.2}, recall {:.2}",
             e.mae,
             100.0 * e.improvement(),
@@ -168,7 +168,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         );
     }
     let e = evaluate(trainer.model(), &dataset, 4000, 1)?;
-    println!(
+    say!(
         "with the configured α = {}: held-out pairs under {} steps apart ({}): MAE {:.2} steps vs {:.2} for the best constant ({:.0}% better; target 30%)",
         config.reachability.temperature,
         config.reachability.bins,
@@ -177,12 +177,14 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         e.constant_mae,
         100.0 * e.improvement()
     );
-    println!(
+    say!(
         "reachable (d̂ < {}): precision {:.2}, recall {:.2} (target 0.8 each)",
-        config.reachability.horizon, e.precision, e.recall
+        config.reachability.horizon,
+        e.precision,
+        e.recall
     );
 
-    println!(
+    say!(
         "subgoal diffuser: {} parameters, hierarchy {:?}, {} steps of {} chains",
         diffuser.model().unet().params().count(),
         diffusion.model.hierarchy,
@@ -286,7 +288,7 @@ fn run_stage(
     let trained = stage.steps() - start;
     if trained > 0 {
         let seconds = began.elapsed().as_secs_f64();
-        println!(
+        say!(
             "{name}: trained {trained} steps in {seconds:.1} s ({:.1} ms a step); checkpoint in {}",
             1e3 * seconds / trained as f64,
             dir.display()

@@ -14,6 +14,20 @@ fn subdiff(args: &[&str], dir: &Path) -> Output {
         .unwrap_or_else(|e| panic!("cannot run subdiff in {}: {e}", dir.display()))
 }
 
+/// Runs subdiff with its standard output a pipe whose reader has gone (`subdiff … | head -0`).
+fn subdiff_into_closed_pipe(args: &[&str]) -> Output {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_subdiff"))
+        .args(args)
+        .current_dir(root)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("subdiff starts");
+    drop(child.stdout.take());
+    child.wait_with_output().expect("subdiff ends")
+}
+
 fn text(output: &Output) -> String {
     format!(
         "{}{}",
@@ -255,6 +269,14 @@ fn eval_writes_its_reports_and_bad_input_is_one_clear_error() {
     let csv = std::fs::read_to_string(dir.path().join("eval/distances.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 4); // header, start and 3 steps
 
+    // A closed standard output ends the output, never the evaluation.
+    let piped = dir.path().join("piped").display().to_string();
+    let run = subdiff_into_closed_pipe(&[
+        "eval", "--task", "rope", "--only", "hairpin", "--steps", "3", "--out", &piped,
+    ]);
+    assert!(run.status.success(), "{}", text(&run));
+    assert!(dir.path().join("piped/results.json").exists());
+
     let bad = dir.path().join("bad.toml");
     let bad_pairs = [
         "eval",
@@ -276,6 +298,14 @@ fn eval_writes_its_reports_and_bad_input_is_one_clear_error() {
             && message.matches("error:").count() == 1,
         "{message}"
     );
+
+    // A thread count that would take a minute to start is refused at once.
+    let run = subdiff(
+        &["eval", "--task", "rope", "--threads", "100000"],
+        dir.path(),
+    );
+    assert_eq!(run.status.code(), Some(2), "{}", text(&run));
+    assert!(text(&run).contains("at most 1024"), "{}", text(&run));
 
     // A script that would play for ever (it ran the machine out of memory) is refused on read.
     let rope = std::fs::read_to_string(
@@ -335,6 +365,21 @@ fn a_small_dataset_trains_and_bad_config_values_are_refused_before_any_stage() {
     let run = train("assets/configs/quick.toml", &path("run"));
     assert!(run.status.success(), "{}", text(&run));
     assert!(text(&run).contains("precision"), "{}", text(&run));
+
+    // A closed standard output ends the output, never the training.
+    let run = subdiff_into_closed_pipe(&[
+        "train",
+        "--task",
+        "rope",
+        "--config",
+        "assets/configs/quick.toml",
+        "--dataset",
+        &data,
+        "--out",
+        &path("piped"),
+    ]);
+    assert!(run.status.success(), "{}", text(&run));
+    assert!(dir.path().join("piped/diffuser/checkpoint.toml").exists());
 
     // Values that would fail deep in the diffuser's stage are refused first, with the file.
     let quick = std::fs::read_to_string(
