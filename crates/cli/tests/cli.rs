@@ -346,19 +346,23 @@ fn a_small_dataset_trains_and_bad_config_values_are_refused_before_any_stage() {
     assert!(run.status.success(), "{}", text(&run));
 
     // Fewer trajectories than the holdout period (10): the last one is held out.
+    let train_args = |config: &str, out: &str| {
+        [
+            "train",
+            "--task",
+            "rope",
+            "--config",
+            config,
+            "--dataset",
+            &data,
+            "--out",
+            out,
+        ]
+        .map(String::from)
+    };
     let train = |config: &str, out: &str| {
         subdiff(
-            &[
-                "train",
-                "--task",
-                "rope",
-                "--config",
-                config,
-                "--dataset",
-                &data,
-                "--out",
-                out,
-            ],
+            &train_args(config, out).each_ref().map(String::as_str),
             dir.path(),
         )
     };
@@ -367,17 +371,8 @@ fn a_small_dataset_trains_and_bad_config_values_are_refused_before_any_stage() {
     assert!(text(&run).contains("precision"), "{}", text(&run));
 
     // A closed standard output ends the output, never the training.
-    let run = subdiff_into_closed_pipe(&[
-        "train",
-        "--task",
-        "rope",
-        "--config",
-        "assets/configs/quick.toml",
-        "--dataset",
-        &data,
-        "--out",
-        &path("piped"),
-    ]);
+    let piped = train_args("assets/configs/quick.toml", &path("piped"));
+    let run = subdiff_into_closed_pipe(&piped.each_ref().map(String::as_str));
     assert!(run.status.success(), "{}", text(&run));
     assert!(dir.path().join("piped/diffuser/checkpoint.toml").exists());
 
