@@ -6,9 +6,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use subdiff_planner::{Method, Models, PlannerConfig};
-use subdiff_tasks::{EpisodeRecord, Task, TestSet, run_episode, task_by_name};
+use subdiff_tasks::{Task, TestSet, run_episode, task_by_name};
 
-use crate::{episode_plot, report};
+use crate::kept::Keeper;
+use crate::report;
 
 /// Options of `subdiff eval`.
 #[derive(clap::Args)]
@@ -105,51 +106,64 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let out = args.out.clone().unwrap_or_else(|| {
         Path::new("runs/eval").join(format!("{}-{}", task.name(), planner.name()))
     });
-    // Each finished episode is kept in `<out>/episodes/`, so that an interrupted evaluation
-    // resumes where it stopped; a kept episode counts only for the same pair, seed and length.
-    let episodes = out.join("episodes");
-    std::fs::create_dir_all(&episodes)
-        .with_context(|| format!("creating {}", episodes.display()))?;
+    // Each finished episode is kept in `<out>/episodes/` under the key of all that decides
+    // it, so that an interrupted (or repeated) evaluation recomputes only what would change.
+    let keeper = Keeper::new(
+        &out.join("episodes"),
+        task.as_ref(),
+        args.method,
+        &config,
+        &models_dir,
+    )?;
+    let slots: Vec<_> = args
+        .seeds
+        .iter()
+        .flat_map(|&seed| set.pairs.iter().map(move |pair| (seed, pair)))
+        .map(|(seed, pair)| (seed, pair, keeper.slot(pair, seed, steps)))
+        .collect();
+    let kept = slots
+        .iter()
+        .filter(|(_, _, slot)| slot.kept.is_some())
+        .count();
+    if kept > 0 {
+        say!(
+            "resuming from {}: {kept} of {} episodes kept (same method, config, models, pair, seed and length)",
+            keeper.dir().display(),
+            slots.len()
+        );
+    }
     let mut records = Vec::new();
-    for &seed in &args.seeds {
-        for pair in &set.pairs {
-            bar.set_message(format!("{} seed {seed}", pair.name));
-            let mut episode = task.episode(pair)?;
-            episode.seed = episode.seed.wrapping_add(seed);
-            let stem = format!("{}-seed{}-steps{steps}", pair.name, episode.seed);
-            let kept = episodes.join(format!("{stem}.json"));
-            let record = match std::fs::read(&kept)
-                .ok()
-                .and_then(|b| serde_json::from_slice::<EpisodeRecord>(&b).ok())
-            {
-                Some(record) if record.goal == episode.goal => record,
-                _ => {
-                    let record =
-                        run_episode(task.as_ref(), planner.as_mut(), &episode, Some(steps))
-                            .with_context(|| format!("pair `{}`", pair.name))?;
-                    report::atomic_write(&kept, &serde_json::to_vec(&record)?)?;
-                    episode_plot::write(&episodes.join(format!("{stem}.svg")), &record)?;
-                    record
-                }
-            };
-            bar.inc(steps as u64);
-            // `println` through the bar, so that lines show without a terminal too.
-            let checks = record.outcome.as_ref().map_or(String::new(), |outcome| {
-                let failed: Vec<String> = outcome
-                    .checks
-                    .iter()
-                    .filter(|c| !c.passed)
-                    .map(|c| format!("{} = {:.3}", c.name, c.value))
-                    .collect();
-                if failed.is_empty() {
-                    "; success".into()
-                } else {
-                    format!("; failed: {}", failed.join(", "))
-                }
-            });
-            bar.suspend(|| {
+    for (seed, pair, mut slot) in slots {
+        bar.set_message(format!("{} seed {seed}", pair.name));
+        let (record, origin) = match slot.kept.take() {
+            Some(record) => (record, " (kept)"),
+            None => {
+                let mut episode = task.episode(pair)?;
+                episode.seed = episode.seed.wrapping_add(seed);
+                let record = run_episode(task.as_ref(), planner.as_mut(), &episode, Some(steps))
+                    .with_context(|| format!("pair `{}`", pair.name))?;
+                keeper.keep(&slot, &record)?;
+                (record, "")
+            }
+        };
+        bar.inc(steps as u64);
+        // `println` through the bar, so that lines show without a terminal too.
+        let checks = record.outcome.as_ref().map_or(String::new(), |outcome| {
+            let failed: Vec<String> = outcome
+                .checks
+                .iter()
+                .filter(|c| !c.passed)
+                .map(|c| format!("{} = {:.3}", c.name, c.value))
+                .collect();
+            if failed.is_empty() {
+                "; success".into()
+            } else {
+                format!("; failed: {}", failed.join(", "))
+            }
+        });
+        bar.suspend(|| {
                 say!(
-                    "{:>16} seed {seed}: min distance {:5.2} cm (final {:5.2} cm; {:.1} s generating, {:.1} s planning){checks}",
+                    "{:>16} seed {seed}: min distance {:5.2} cm (final {:5.2} cm; {:.1} s generating, {:.1} s planning){checks}{origin}",
                     record.name,
                     record.min_distance_cm(),
                     record.distances_cm.last().unwrap_or(&f64::NAN),
@@ -157,8 +171,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
                     record.planning_time.as_secs_f64(),
                 )
             });
-            records.push(record);
-        }
+        records.push(record);
     }
     bar.finish_and_clear();
     let (mean, std) = report::write(&out, task.name(), planner.name(), &args.seeds, &records)

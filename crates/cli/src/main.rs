@@ -11,6 +11,7 @@ mod episode_plot;
 mod eval;
 mod export;
 mod fonts;
+mod kept;
 mod report;
 mod sample;
 mod testset;

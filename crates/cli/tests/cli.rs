@@ -5,11 +5,17 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn subdiff(args: &[&str], dir: &Path) -> Output {
+    subdiff_with_env(args, dir, &[])
+}
+
+/// Runs subdiff from the repository's root with `env` set.
+fn subdiff_with_env(args: &[&str], dir: &Path, env: &[(&str, &Path)]) -> Output {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
     Command::new(env!("CARGO_BIN_EXE_subdiff"))
         .args(args)
         .current_dir(root)
         .env("NO_COLOR", "1")
+        .envs(env.iter().copied())
         .output()
         .unwrap_or_else(|e| panic!("cannot run subdiff in {}: {e}", dir.display()))
 }
@@ -408,4 +414,91 @@ fn a_small_dataset_trains_and_bad_config_values_are_refused_before_any_stage() {
             "a stage started: {message}"
         );
     }
+}
+
+/// Copies `from` into `to` recursively.
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_tree(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), target).unwrap();
+        }
+    }
+}
+
+#[test]
+fn eval_reuses_exactly_the_episodes_whose_key_is_unchanged() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let out = dir.path().join("eval").display().to_string();
+    // A copy of the assets whose rope model and models can be changed.
+    let assets = dir.path().join("assets");
+    copy_tree(&root.join("assets"), &assets);
+    let eval_method = |method: &str, extra: &[&str]| {
+        let mut args = vec![
+            "eval", "--task", "rope", "--method", method, "--only", "hairpin", "--steps", "2",
+            "--out", &out,
+        ];
+        args.extend_from_slice(extra);
+        let run = subdiff_with_env(&args, dir.path(), &[("SUBDIFF_ASSETS", &assets)]);
+        assert!(run.status.success(), "{}", text(&run));
+        text(&run)
+    };
+    let eval = |extra: &[&str]| eval_method("subgoal-diffuser", extra);
+    let reused =
+        |output: &str| output.contains("1 of 1 episodes kept") && output.contains("(kept)");
+
+    let first = eval(&[]);
+    assert!(!reused(&first), "{first}");
+    let again = eval(&[]);
+    assert!(reused(&again), "{again}");
+    let results = |output: &str| {
+        output
+            .lines()
+            .find(|l| l.contains("min distance"))
+            .map(|l| l.split(" (").next().unwrap().to_string())
+    };
+    assert_eq!(results(&first), results(&again), "{first}\n{again}");
+
+    // Each part of the key, changed alone, recomputes the episode (and the next run reuses it).
+    let config = dir.path().join("planner.toml");
+    std::fs::write(&config, "[mppi]\ntemperature = 0.001\n").unwrap();
+    let config = config.display().to_string();
+    let changed = eval(&["--config", &config]);
+    assert!(!reused(&changed), "a new config: {changed}");
+    assert!(reused(&eval(&["--config", &config])));
+
+    let method = eval_method("straight-line", &["--config", &config]);
+    assert!(!reused(&method), "another method: {method}");
+
+    let diffuser = assets.join("checkpoints/rope/diffuser/checkpoint.toml");
+    let mut toml = std::fs::read_to_string(&diffuser).unwrap();
+    toml.push_str("\n# retrained\n");
+    std::fs::write(&diffuser, toml).unwrap();
+    let models = eval(&["--config", &config]);
+    assert!(!reused(&models), "another checkpoint: {models}");
+
+    let rope = assets.join("models/rope.xml");
+    let xml = std::fs::read_to_string(&rope).unwrap();
+    std::fs::write(
+        &rope,
+        xml.replacen("damping=\"0.002\"", "damping=\"0.003\"", 1),
+    )
+    .unwrap();
+    let model = eval(&["--config", &config]);
+    assert!(!reused(&model), "another model: {model}");
+
+    let task = subdiff_tasks::RopeTask::new().unwrap();
+    let mut set = subdiff_tasks::TestSet::read(assets.join("testsets/rope.toml"), &task).unwrap();
+    for pair in &mut set.pairs {
+        pair.goal_script.settle += 1;
+    }
+    let pairs = dir.path().join("pairs.toml");
+    set.write(&pairs).unwrap();
+    let pair = eval(&["--config", &config, "--pairs", &pairs.display().to_string()]);
+    assert!(!reused(&pair), "another pair: {pair}");
 }

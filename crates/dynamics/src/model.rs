@@ -9,6 +9,7 @@ use std::path::Path;
 use std::sync::{Arc, Once};
 
 use mujoco_rs::prelude::{MjModel, MjModelError, MjtObjBase};
+use sha2::{Digest, Sha256};
 
 use crate::control::ControlConfig;
 use crate::error::{DynamicsError, Result};
@@ -110,6 +111,22 @@ impl Model {
     /// The duration of one control step, in seconds: timestep × substeps.
     pub fn control_period(&self) -> f64 {
         self.timestep() * self.control.substeps as f64
+    }
+
+    /// A SHA-256 fingerprint (hex) of what the model simulates: the compiled model (its MJB
+    /// bytes, so whitespace and comments in the MJCF do not count) and the control config.
+    /// Checkpoints and kept results record it, so that a changed model is noticed.
+    pub fn fingerprint(&self) -> String {
+        let mut mjb = vec![0; self.raw.size()];
+        let mut hash = Sha256::new();
+        match self.raw.save_to_buffer(&mut mjb) {
+            Ok(()) => hash.update(&mjb),
+            // Cannot happen with a buffer of the model's own size; the source then stands in.
+            Err(_) => hash.update(self.source_name.as_bytes()),
+        }
+        hash.update((self.control.substeps as u64).to_le_bytes());
+        hash.update(self.control.max_delta.to_le_bytes());
+        format!("{:x}", hash.finalize())
     }
 
     /// The underlying MuJoCo model (escape hatch).

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use candle_core::{DType, Device, Tensor};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use sha2::{Digest, Sha256};
 
 use crate::error::{NnError, Result};
 
@@ -91,6 +92,19 @@ pub fn save(
             .expect("tables serialise")
             .as_bytes(),
     )
+}
+
+/// A SHA-256 fingerprint (hex) of the checkpoint in `dir`: of its two files' bytes, so any
+/// change to the weights or the config changes it.
+pub fn content_hash(dir: &Path) -> Result<String> {
+    let mut hash = Sha256::new();
+    for name in ["checkpoint.toml", "tensors.safetensors"] {
+        let path = dir.join(name);
+        let bytes = std::fs::read(&path).map_err(io(&path))?;
+        hash.update((bytes.len() as u64).to_le_bytes());
+        hash.update(&bytes);
+    }
+    Ok(format!("{:x}", hash.finalize()))
 }
 
 /// Loads the checkpoint in `dir`, checking its version and that it holds a model of `kind`.

@@ -81,3 +81,39 @@ fn invalid_control_configs_are_refused() {
         ));
     }
 }
+
+#[test]
+fn the_fingerprint_follows_what_is_simulated_not_how_the_file_is_written() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/models/chain.xml");
+    let xml = std::fs::read_to_string(path).unwrap();
+    let load = |xml: &str, control: ControlConfig| {
+        Model::from_xml_str(xml, control).unwrap().fingerprint()
+    };
+    let base = load(&xml, ControlConfig::default());
+    assert_eq!(base.len(), 64, "{base}");
+    assert_eq!(
+        base,
+        Model::from_xml_path(path, ControlConfig::default())
+            .unwrap()
+            .fingerprint()
+    );
+    // A comment changes the file, not the model.
+    assert_eq!(
+        base,
+        load(&format!("<!-- edited -->\n{xml}"), ControlConfig::default())
+    );
+    // Another timestep, or another control, is another model.
+    assert!(xml.contains("timestep=\"0.002\""));
+    assert_ne!(
+        base,
+        load(
+            &xml.replace("timestep=\"0.002\"", "timestep=\"0.003\""),
+            ControlConfig::default()
+        )
+    );
+    let slower = ControlConfig {
+        max_delta: 0.01,
+        ..ControlConfig::default()
+    };
+    assert_ne!(base, load(&xml, slower));
+}

@@ -1,0 +1,135 @@
+//! Kept episodes: `eval` stores each finished episode with a key over everything that decides
+//! it, so that a rerun into the same folder reuses exactly the episodes that would come out the
+//! same and recomputes the others.
+//!
+//! The key is the SHA-256 of: the results format, the method, the full planner config, the
+//! content hash of each checkpoint the method loads, the task model's fingerprint, the pair
+//! (scripts and goal), the seed and the episode length. The thread count is not in it: an
+//! episode is the same bits at any thread count.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use subdiff_planner::{Method, PlannerConfig};
+use subdiff_tasks::{EpisodeRecord, Task, TestPair};
+
+use crate::{episode_plot, report};
+
+/// The results format: bump it when what an episode records, or how it runs, changes.
+pub const RESULTS_FORMAT: u32 = 1;
+
+/// What decides every episode of one evaluation.
+#[derive(Serialize)]
+struct Common {
+    format: u32,
+    method: String,
+    config: PlannerConfig,
+    /// Checkpoint content hashes by folder name (`diffuser`, `reachability`).
+    models: BTreeMap<String, String>,
+    model: String,
+}
+
+/// One kept episode's file: its key, then its record (owned when read, borrowed when written).
+#[derive(Serialize, Deserialize)]
+struct Kept<R> {
+    key: String,
+    record: R,
+}
+
+/// Where one episode is kept.
+pub struct Slot {
+    stem: String,
+    key: String,
+    /// The record kept under this slot's key, if any.
+    pub kept: Option<EpisodeRecord>,
+}
+
+/// The kept episodes of an evaluation folder.
+pub struct Keeper {
+    dir: PathBuf,
+    common: Common,
+}
+
+impl Keeper {
+    /// The episodes of `method` with `config` and the models in `models_dir`, on `task`,
+    /// kept in `dir` (created if missing).
+    pub fn new(
+        dir: &Path,
+        task: &dyn Task,
+        method: Method,
+        config: &PlannerConfig,
+        models_dir: &Path,
+    ) -> Result<Self> {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let (diffuser, reachability) = method.needs();
+        let mut models = BTreeMap::new();
+        for (name, needed) in [("diffuser", diffuser), ("reachability", reachability)] {
+            if needed {
+                let hash = subdiff_nn::checkpoint::content_hash(&models_dir.join(name))?;
+                models.insert(name.to_string(), hash);
+            }
+        }
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            common: Common {
+                format: RESULTS_FORMAT,
+                method: method.name().to_string(),
+                config: config.clone(),
+                models,
+                model: task.model().fingerprint(),
+            },
+        })
+    }
+
+    /// The slot of the episode of `pair` at `seed` (added to the pair's own), `steps` long:
+    /// its file name, its key, and its record if one is kept under that key.
+    pub fn slot(&self, pair: &TestPair, seed: u64, steps: usize) -> Slot {
+        #[derive(Serialize)]
+        struct Episode<'a> {
+            common: &'a Common,
+            pair: &'a TestPair,
+            seed: u64,
+            steps: usize,
+        }
+        let episode = Episode {
+            common: &self.common,
+            pair,
+            seed,
+            steps,
+        };
+        let json = serde_json::to_vec(&episode).expect("keys serialise");
+        let key = format!("{:x}", Sha256::digest(json));
+        let stem = format!(
+            "{}-seed{}-steps{steps}",
+            pair.name,
+            pair.seed.wrapping_add(seed)
+        );
+        let kept = std::fs::read(self.path(&stem, "json"))
+            .ok()
+            .and_then(|bytes| serde_json::from_slice::<Kept<EpisodeRecord>>(&bytes).ok())
+            .and_then(|kept| (kept.key == key).then_some(kept.record));
+        Slot { stem, key, kept }
+    }
+
+    /// Keeps `record` in `slot` (atomically), with its plot beside it.
+    pub fn keep(&self, slot: &Slot, record: &EpisodeRecord) -> Result<()> {
+        let kept = Kept {
+            key: slot.key.clone(),
+            record,
+        };
+        report::atomic_write(&self.path(&slot.stem, "json"), &serde_json::to_vec(&kept)?)?;
+        episode_plot::write(&self.path(&slot.stem, "svg"), record)
+    }
+
+    /// The folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    fn path(&self, stem: &str, extension: &str) -> PathBuf {
+        self.dir.join(format!("{stem}.{extension}"))
+    }
+}
