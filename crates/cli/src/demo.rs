@@ -4,10 +4,10 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use subdiff_planner::{Method, Models};
+use subdiff_planner::Method;
 use subdiff_tasks::{RopeTask, Task, TestSet, run_episode};
 
-use crate::eval::{planner_config, shipped_models};
+use crate::eval::{load_models, planner_config, shipped_models};
 use crate::{episode_plot, report};
 
 /// Options of `subdiff demo`.
@@ -57,8 +57,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         .models
         .clone()
         .unwrap_or_else(|| shipped_models("rope"));
-    let models = Models::load(&dir, args.method)
-        .with_context(|| format!("loading the models of {}", args.method))?;
+    let models = load_models(&dir, args.method, &task)?;
     let config = planner_config(args.config.as_deref())?;
     let mut planner = args.method.planner(model, &config, &models, args.threads)?;
     let record = run_episode(&task, planner.as_mut(), &task.episode(pair)?, args.steps)?;

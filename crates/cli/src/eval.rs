@@ -9,7 +9,7 @@ use subdiff_planner::{Method, Models, PlannerConfig};
 use subdiff_tasks::{Task, TestSet, run_episode, task_by_name};
 
 use crate::kept::Keeper;
-use crate::report;
+use crate::{origin, report};
 
 /// Options of `subdiff eval`.
 #[derive(clap::Args)]
@@ -70,6 +70,12 @@ pub fn shipped_models(task: &str) -> PathBuf {
     subdiff_tasks::assets_dir().join("checkpoints").join(task)
 }
 
+/// The models `method` needs from `dir`, refused if made for another task or simulation.
+pub fn load_models(dir: &Path, method: Method, task: &dyn Task) -> Result<Models> {
+    origin::check_models(dir, &origin::folders(method), task)?;
+    Models::load(dir, method).with_context(|| format!("loading the models of {method}"))
+}
+
 /// The planner config at `path`, or the project's chosen one (`assets/configs/planner.toml`).
 pub fn planner_config(path: Option<&Path>) -> Result<PlannerConfig> {
     let chosen = subdiff_tasks::assets_dir()
@@ -89,8 +95,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         .models
         .clone()
         .unwrap_or_else(|| shipped_models(task.name()));
-    let models = Models::load(&models_dir, args.method)
-        .with_context(|| format!("loading the models of {}", args.method))?;
+    let models = load_models(&models_dir, args.method, task.as_ref())?;
     let mut planner = args
         .method
         .planner(task.model(), &config, &models, args.threads)?;

@@ -16,7 +16,7 @@ use sha2::{Digest, Sha256};
 use subdiff_planner::{Method, PlannerConfig};
 use subdiff_tasks::{EpisodeRecord, Task, TestPair};
 
-use crate::{episode_plot, report};
+use crate::{episode_plot, origin, report};
 
 /// The results format: bump it when what an episode records, or how it runs, changes.
 pub const RESULTS_FORMAT: u32 = 1;
@@ -64,13 +64,10 @@ impl Keeper {
         models_dir: &Path,
     ) -> Result<Self> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let (diffuser, reachability) = method.needs();
         let mut models = BTreeMap::new();
-        for (name, needed) in [("diffuser", diffuser), ("reachability", reachability)] {
-            if needed {
-                let hash = subdiff_nn::checkpoint::content_hash(&models_dir.join(name))?;
-                models.insert(name.to_string(), hash);
-            }
+        for folder in origin::folders(method) {
+            let hash = subdiff_nn::checkpoint::content_hash(&models_dir.join(folder))?;
+            models.insert(folder.to_string(), hash);
         }
         Ok(Self {
             dir: dir.to_path_buf(),

@@ -12,6 +12,8 @@ mod eval;
 mod export;
 mod fonts;
 mod kept;
+mod migrate;
+mod origin;
 mod report;
 mod sample;
 mod testset;
@@ -36,6 +38,8 @@ enum Command {
     Coverage(collect::CoverageArgs),
     /// Merge dataset shards of one collection run.
     Merge(collect::MergeArgs),
+    /// Record the task and its model's fingerprint in checkpoints saved without them.
+    Migrate(migrate::MigrateArgs),
     /// Run the Subgoal Diffuser on one rope test pair and plot what happened.
     Demo(demo::DemoArgs),
     /// Export a training run's models for inference (what the planner loads).
@@ -55,6 +59,7 @@ fn main() {
     let result = match cli.command {
         Command::Collect(args) => collect::run(&args),
         Command::Merge(args) => collect::merge(&args),
+        Command::Migrate(args) => migrate::run(&args),
         Command::Coverage(args) => collect::coverage_report(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),

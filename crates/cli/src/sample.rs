@@ -21,8 +21,8 @@ use subdiff_reachability::{ReachabilityModel, split};
 use subdiff_tasks::task_by_name;
 
 use crate::collect::default_dataset;
-use crate::report;
 use crate::train::default_run;
+use crate::{origin, report};
 
 /// Options of `subdiff sample`.
 #[derive(clap::Args)]
@@ -83,6 +83,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
     let task = task_by_name(&args.task)?;
     let run = args.run.clone().unwrap_or_else(|| default_run(task.name()));
     let device = Device::Cpu;
+    origin::check_models(&run, &["diffuser", "reachability"], task.as_ref())?;
     let mut model = SubgoalDiffuser::load(&run.join("diffuser"), &device)?;
     if let Some(clip) = args.clip {
         model = model.with_clip_denoised(clip);
@@ -101,6 +102,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| default_dataset(task.name()));
     let dataset = Dataset::read(&dataset_path)?;
+    origin::check_dataset(&dataset_path, &dataset, task.as_ref())?;
     let held_out = split(&dataset, reach.config().holdout_every, true);
     let truncations = truncations(
         &dataset,

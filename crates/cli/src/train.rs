@@ -12,9 +12,10 @@ use serde::Deserialize;
 use subdiff_dataset::Dataset;
 use subdiff_diffusion::{DiffusionTrainer, TrainConfig as DiffusionTrainConfig};
 use subdiff_reachability::{ReachabilityConfig, Trainer, evaluate, split};
+use subdiff_tasks::task_by_name;
 
 use crate::collect::default_dataset;
-use crate::{curve, report};
+use crate::{curve, origin, report};
 
 /// Options of `subdiff train`.
 #[derive(clap::Args)]
@@ -72,6 +73,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| default_dataset(&args.task));
     let dataset = Dataset::read(&dataset_path)?;
+    origin::check_dataset(&dataset_path, &dataset, task_by_name(&args.task)?.as_ref())?;
     // Every value is checked, and both stages set up, before either trains.
     anyhow::ensure!(
         config.checkpoint_every >= 1,

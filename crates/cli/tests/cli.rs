@@ -250,7 +250,7 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
         &std::fs::read(dir.path().join("eval/episodes").join(kept)).unwrap(),
     )
     .unwrap();
-    let steps = record["steps"].as_array().unwrap();
+    let steps = record["record"]["steps"].as_array().unwrap();
     assert_eq!(steps.len(), 12);
     let generated: Vec<usize> = (0..12)
         .filter(|&t| !steps[t]["generation"].is_null())
@@ -482,15 +482,33 @@ fn eval_reuses_exactly_the_episodes_whose_key_is_unchanged() {
     let models = eval(&["--config", &config]);
     assert!(!reused(&models), "another checkpoint: {models}");
 
+    // Another simulation model: MPPI's kept episode is recomputed, and the shipped models,
+    // trained on the old one, are refused.
+    assert!(!reused(&eval_method("mppi", &["--config", &config])));
+    assert!(reused(&eval_method("mppi", &["--config", &config])));
     let rope = assets.join("models/rope.xml");
     let xml = std::fs::read_to_string(&rope).unwrap();
-    std::fs::write(
-        &rope,
-        xml.replacen("damping=\"0.002\"", "damping=\"0.003\"", 1),
-    )
-    .unwrap();
-    let model = eval(&["--config", &config]);
+    let damped = xml.replacen("damping=\"0.002\"", "damping=\"0.003\"", 1);
+    std::fs::write(&rope, damped).unwrap();
+    let model = eval_method("mppi", &["--config", &config]);
     assert!(!reused(&model), "another model: {model}");
+    let args = [
+        "eval",
+        "--task",
+        "rope",
+        "--method",
+        "subgoal-diffuser",
+        "--steps",
+        "1",
+    ];
+    let run = subdiff_with_env(&args, dir.path(), &[("SUBDIFF_ASSETS", &assets)]);
+    assert!(!run.status.success());
+    assert!(
+        text(&run).contains("made on another rope model"),
+        "{}",
+        text(&run)
+    );
+    std::fs::write(&rope, &xml).unwrap();
 
     let task = subdiff_tasks::RopeTask::new().unwrap();
     let mut set = subdiff_tasks::TestSet::read(assets.join("testsets/rope.toml"), &task).unwrap();
@@ -501,4 +519,64 @@ fn eval_reuses_exactly_the_episodes_whose_key_is_unchanged() {
     set.write(&pairs).unwrap();
     let pair = eval(&["--config", &config, "--pairs", &pairs.display().to_string()]);
     assert!(!reused(&pair), "another pair: {pair}");
+}
+
+#[test]
+fn datasets_and_models_are_refused_for_another_task() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir
+        .path()
+        .join("notebook.safetensors")
+        .display()
+        .to_string();
+    let collect = [
+        "collect",
+        "--task",
+        "notebook",
+        "--episodes",
+        "2",
+        "--steps",
+        "3",
+        "--out",
+        &data,
+    ];
+    let run = subdiff(&collect, dir.path());
+    assert!(run.status.success(), "{}", text(&run));
+    let out = dir.path().join("run").display().to_string();
+    let train = [
+        "train",
+        "--task",
+        "rope",
+        "--dataset",
+        &data,
+        "--out",
+        &out,
+        "--config",
+        "assets/configs/quick.toml",
+    ];
+    // One error naming the file made for the notebook, and nothing started.
+    let refused = |args: &[&str], file: &str| {
+        let run = subdiff(args, dir.path());
+        let message = text(&run);
+        assert!(!run.status.success(), "{message}");
+        assert!(
+            message.contains(file) && message.contains("made for the `notebook` task, not `rope`"),
+            "{message}"
+        );
+    };
+    refused(&train, "notebook.safetensors");
+    assert!(!dir.path().join("run").exists());
+
+    let eval = [
+        "eval",
+        "--task",
+        "rope",
+        "--method",
+        "subgoal-diffuser",
+        "--models",
+        "assets/checkpoints/notebook",
+        "--steps",
+        "1",
+    ];
+    refused(&eval, "assets/checkpoints/notebook/diffuser");
 }

@@ -12,7 +12,8 @@
 //! | `trajectory_id` | i64 | `[N]` | index in the whole collection run, ascending |
 //!
 //! The header metadata holds `format` (`subdiff-dataset`), `format_version` (1), `task`,
-//! `timestep`, `substeps`, `seed` and `keypoint_names` (comma-separated, K of them). Python
+//! `timestep`, `substeps`, `seed`, `keypoint_names` (comma-separated, K of them) and, when
+//! recorded, `model` (the simulation model's fingerprint). Python
 //! reads it with `safetensors.numpy.load_file` and `safe_open(...).metadata()`.
 //!
 //! ```
@@ -24,6 +25,7 @@
 //!     substeps: 10,
 //!     seed: 7,
 //!     keypoint_names: vec!["k0".into(), "k1".into()],
+//!     model: None,
 //! };
 //! let mut dataset = Dataset::new(meta, 2, 0)?; // T = 2 steps, no obstacles
 //! dataset.push(&Trajectory {

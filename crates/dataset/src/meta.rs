@@ -20,12 +20,15 @@ pub struct DatasetMeta {
     pub seed: u64,
     /// The keypoint site names, in keypoint order (K of them).
     pub keypoint_names: Vec<String>,
+    /// The fingerprint of the simulation model collected on (`Model::fingerprint` of
+    /// subdiff-dynamics), if recorded; trained models carry it on.
+    pub model: Option<String>,
 }
 
 impl DatasetMeta {
     /// The header entries.
     pub(crate) fn to_header(&self) -> HashMap<String, String> {
-        HashMap::from([
+        let mut header = HashMap::from([
             ("format".into(), FORMAT.into()),
             ("format_version".into(), FORMAT_VERSION.to_string()),
             ("task".into(), self.task.clone()),
@@ -33,7 +36,11 @@ impl DatasetMeta {
             ("substeps".into(), self.substeps.to_string()),
             ("seed".into(), self.seed.to_string()),
             ("keypoint_names".into(), self.keypoint_names.join(",")),
-        ])
+        ]);
+        if let Some(model) = &self.model {
+            header.insert("model".into(), model.clone());
+        }
+        header
     }
 
     /// Parses and checks the header entries; the error says what is missing or wrong.
@@ -74,6 +81,7 @@ impl DatasetMeta {
                 .split(',')
                 .map(str::to_string)
                 .collect(),
+            model: header.get("model").cloned(),
         };
         meta.validate()?;
         Ok(meta)

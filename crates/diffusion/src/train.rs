@@ -10,7 +10,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use subdiff_dataset::Dataset;
-use subdiff_nn::{AdamW, AdamWConfig, Normalizer, Params, checkpoint};
+use subdiff_nn::checkpoint::{self, Origin};
+use subdiff_nn::{AdamW, AdamWConfig, Normalizer, Params};
 
 use crate::data::level_batch;
 use crate::error::{DiffusionError, Result};
@@ -117,6 +118,8 @@ pub struct DiffusionTrainer<'a> {
     optimizer: AdamW,
     ema: BTreeMap<String, Tensor>,
     dataset: &'a Dataset,
+    /// What the checkpoints record they were trained for: the dataset's task and model.
+    origin: Origin,
     ids: Vec<usize>,
     scene: Option<Tensor>,
 }
@@ -173,6 +176,7 @@ impl<'a> DiffusionTrainer<'a> {
             optimizer,
             ema,
             dataset,
+            origin: Origin::new(&dataset.meta().task, dataset.meta().model.as_deref()),
             ids,
             scene: None,
         })
@@ -315,7 +319,15 @@ impl<'a> DiffusionTrainer<'a> {
         tensors.extend(self.optimizer.state()?);
         tensors.extend(self.model.normalizer().named_tensors(params.device())?);
         let config = toml::Table::try_from(&self.config).expect("configs serialise");
-        Ok(checkpoint::save(dir, KIND, self.steps(), config, &tensors)?)
+        let step = self.steps();
+        Ok(checkpoint::save(
+            dir,
+            KIND,
+            step,
+            config,
+            Some(&self.origin),
+            &tensors,
+        )?)
     }
 
     /// Resumes the run saved in `dir` on the trajectories `ids` of `dataset`.
@@ -329,6 +341,7 @@ impl<'a> DiffusionTrainer<'a> {
         let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
         let config: TrainConfig = saved.config_as().map_err(mismatch)?;
         let mut trainer = Self::new(&config, dataset, ids, device)?;
+        saved.ensure_origin(dir, &trainer.origin)?;
         let params = trainer.model.unet().params();
         params.load(&saved.tensors, "").map_err(mismatch)?;
         for (name, average) in trainer.ema.iter_mut() {

@@ -161,6 +161,7 @@ fn bad_checkpoints_name_the_folder_and_the_problem() {
         "reachability",
         1,
         toml::Table::new(),
+        None,
         &[("w".into(), w)],
     )
     .unwrap();

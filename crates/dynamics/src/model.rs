@@ -24,6 +24,8 @@ pub const KEYPOINT_PREFIX: &str = "k";
 pub struct Model {
     raw: Arc<MjModel>,
     source_name: String,
+    /// SHA-256 of the MJCF text.
+    source_hash: [u8; 32],
     gripper_mocap: usize,
     keypoint_sites: Vec<usize>,
     control: ControlConfig,
@@ -44,9 +46,13 @@ impl Model {
     pub fn from_xml_path(path: impl AsRef<Path>, control: ControlConfig) -> Result<Self> {
         let path = path.as_ref();
         let source_name = path.display().to_string();
+        let text = std::fs::read(path).map_err(|err| DynamicsError::Load {
+            source_name: source_name.clone(),
+            message: err.to_string(),
+        })?;
         route_mujoco_log();
         let raw = MjModel::from_xml(path).map_err(|err| load_error(&source_name, err))?;
-        Self::from_raw(raw, source_name, control)
+        Self::from_raw(raw, source_name, Sha256::digest(text).into(), control)
     }
 
     /// Compiles an MJCF document given as text (relative asset paths cannot resolve).
@@ -54,10 +60,15 @@ impl Model {
         let source_name = "<string>".to_string();
         route_mujoco_log();
         let raw = MjModel::from_xml_string(xml).map_err(|err| load_error(&source_name, err))?;
-        Self::from_raw(raw, source_name, control)
+        Self::from_raw(raw, source_name, Sha256::digest(xml).into(), control)
     }
 
-    fn from_raw(raw: MjModel, source_name: String, control: ControlConfig) -> Result<Self> {
+    fn from_raw(
+        raw: MjModel,
+        source_name: String,
+        source_hash: [u8; 32],
+        control: ControlConfig,
+    ) -> Result<Self> {
         control.validate()?;
         let problem = |problem: String| DynamicsError::Model {
             source_name: source_name.clone(),
@@ -82,6 +93,7 @@ impl Model {
         Ok(Self {
             raw: Arc::new(raw),
             source_name,
+            source_hash,
             gripper_mocap,
             keypoint_sites,
             control,
@@ -113,17 +125,13 @@ impl Model {
         self.timestep() * self.control.substeps as f64
     }
 
-    /// A SHA-256 fingerprint (hex) of what the model simulates: the compiled model (its MJB
-    /// bytes, so whitespace and comments in the MJCF do not count) and the control config.
-    /// Checkpoints and kept results record it, so that a changed model is noticed.
+    /// A SHA-256 fingerprint (hex) of what the model simulates: of the MJCF text it was
+    /// compiled from (any edit counts, comments too; files it includes do not) and of the
+    /// control config. Checkpoints and kept results record it, so that a changed model is
+    /// noticed. The same on every machine, unlike the compiled model's bytes.
     pub fn fingerprint(&self) -> String {
-        let mut mjb = vec![0; self.raw.size()];
         let mut hash = Sha256::new();
-        match self.raw.save_to_buffer(&mut mjb) {
-            Ok(()) => hash.update(&mjb),
-            // Cannot happen with a buffer of the model's own size; the source then stands in.
-            Err(_) => hash.update(self.source_name.as_bytes()),
-        }
+        hash.update(self.source_hash);
         hash.update((self.control.substeps as u64).to_le_bytes());
         hash.update(self.control.max_delta.to_le_bytes());
         format!("{:x}", hash.finalize())

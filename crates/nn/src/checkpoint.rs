@@ -1,6 +1,6 @@
 //! Checkpoints: a folder with `tensors.safetensors` (weights, optimiser moments, normaliser:
-//! f32, by name) and `checkpoint.toml` (format version, model kind, training step and the
-//! model's own config as a `[config]` table). Each file is written to a temporary name and
+//! f32, by name) and `checkpoint.toml` (format version, model kind, training step, the model's
+//! own config as a `[config]` table and, when known, its [`Origin`] as an `[origin]` table). Each file is written to a temporary name and
 //! renamed into place, the tensors first, so that a folder whose TOML exists is complete.
 
 use std::collections::BTreeMap;
@@ -15,6 +15,51 @@ use crate::error::{NnError, Result};
 /// The format version this build writes and reads.
 pub const CHECKPOINT_VERSION: i64 = 1;
 
+/// What a model was trained for: the task of its dataset and the fingerprint of the MuJoCo
+/// model the dataset was collected on (`subdiff_dynamics::Model::fingerprint`), so that a
+/// model is never used on another task, or on a changed simulation, without being told.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Origin {
+    /// The task's name.
+    pub task: String,
+    /// The simulation model's fingerprint, if the dataset recorded it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
+}
+
+impl Origin {
+    /// The origin of a model trained for `task` on data collected on the model of fingerprint
+    /// `model`.
+    pub fn new(task: &str, model: Option<&str>) -> Self {
+        Self {
+            task: task.to_string(),
+            model: model.map(str::to_string),
+        }
+    }
+
+    /// The problem if what has this origin is used for `expected`: another task, or another
+    /// model fingerprint (when both are known).
+    pub fn mismatch(&self, expected: &Origin) -> Option<String> {
+        if self.task != expected.task {
+            return Some(format!(
+                "made for the `{}` task, not `{}`",
+                self.task, expected.task
+            ));
+        }
+        match (&self.model, &expected.model) {
+            (Some(ours), Some(theirs)) if ours != theirs => Some(format!(
+                "made on another {} model (fingerprint {}…, this one {}…): the simulation \
+                 changed since; retrain, or restore the model file",
+                self.task,
+                &ours[..ours.len().min(12)],
+                &theirs[..theirs.len().min(12)]
+            )),
+            _ => None,
+        }
+    }
+}
+
 /// A loaded checkpoint.
 #[derive(Debug)]
 pub struct Checkpoint {
@@ -22,11 +67,22 @@ pub struct Checkpoint {
     pub step: u64,
     /// The model's config, as TOML text (parse it with the model's config type).
     pub config: toml::Table,
+    /// What the model was trained for, if recorded.
+    pub origin: Option<Origin>,
     /// The tensors by name.
     pub tensors: BTreeMap<String, Tensor>,
 }
 
 impl Checkpoint {
+    /// Refuses this checkpoint (of folder `dir`) for data of origin `expected`, if its own
+    /// recorded origin does not match.
+    pub fn ensure_origin(&self, dir: &Path, expected: &Origin) -> Result<()> {
+        match self.origin.as_ref().and_then(|o| o.mismatch(expected)) {
+            Some(mismatch) => Err(problem(dir, mismatch)),
+            None => Ok(()),
+        }
+    }
+
     /// The config parsed as the model's config type; the problem, if it does not parse.
     pub fn config_as<T: serde::de::DeserializeOwned>(&self) -> Result<T, String> {
         self.config
@@ -49,12 +105,13 @@ fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&partial, path).map_err(io(path))
 }
 
-/// Saves `tensors` and `config` of a model of `kind` at `step` into the folder `dir`.
+/// Saves `tensors`, `config` and `origin` of a model of `kind` at `step` into the folder `dir`.
 pub fn save(
     dir: &Path,
     kind: &str,
     step: u64,
     config: toml::Table,
+    origin: Option<&Origin>,
     tensors: &[(String, Tensor)],
 ) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
@@ -86,12 +143,76 @@ pub fn save(
     header.insert("kind".into(), kind.into());
     header.insert("step".into(), (step as i64).into());
     header.insert("config".into(), toml::Value::Table(config));
+    if let Some(origin) = origin {
+        header.insert("origin".into(), origin_table(origin));
+    }
+    write_header(dir, &header)
+}
+
+fn origin_table(origin: &Origin) -> toml::Value {
+    toml::Value::try_from(origin).expect("origins serialise")
+}
+
+fn write_header(dir: &Path, header: &toml::Table) -> Result<()> {
     atomic_write(
         &dir.join("checkpoint.toml"),
-        toml::to_string(&header)
+        toml::to_string(header)
             .expect("tables serialise")
             .as_bytes(),
     )
+}
+
+/// Reads and checks `dir/checkpoint.toml`: its path and its table.
+fn read_header(dir: &Path) -> Result<(PathBuf, toml::Table)> {
+    let toml_path = dir.join("checkpoint.toml");
+    let text = std::fs::read_to_string(&toml_path).map_err(io(&toml_path))?;
+    let header: toml::Table =
+        toml::from_str(&text).map_err(|err| problem(&toml_path, err.to_string()))?;
+    let version = header
+        .get("format_version")
+        .and_then(toml::Value::as_integer);
+    if version != Some(CHECKPOINT_VERSION) {
+        return Err(problem(
+            &toml_path,
+            format!("format version {version:?}; this build reads {CHECKPOINT_VERSION}"),
+        ));
+    }
+    Ok((toml_path, header))
+}
+
+fn parse_origin(path: &Path, header: &toml::Table) -> Result<Option<Origin>> {
+    header
+        .get("origin")
+        .map(|value| {
+            value
+                .clone()
+                .try_into()
+                .map_err(|err| problem(path, format!("origin: {err}")))
+        })
+        .transpose()
+}
+
+/// The origin recorded in the checkpoint in `dir`, if any (reads only its TOML).
+pub fn origin(dir: &Path) -> Result<Option<Origin>> {
+    let (path, header) = read_header(dir)?;
+    parse_origin(&path, &header)
+}
+
+/// Records `origin` in the checkpoint in `dir` (a migration of checkpoints saved without
+/// one); refuses to replace a different recorded origin.
+pub fn set_origin(dir: &Path, origin: &Origin) -> Result<()> {
+    let (path, mut header) = read_header(dir)?;
+    if let Some(recorded) = parse_origin(&path, &header)? {
+        if &recorded == origin {
+            return Ok(());
+        }
+        return Err(problem(
+            &path,
+            format!("already records another origin: {recorded:?}"),
+        ));
+    }
+    header.insert("origin".into(), origin_table(origin));
+    write_header(dir, &header)
 }
 
 /// A SHA-256 fingerprint (hex) of the checkpoint in `dir`: of its two files' bytes, so any
@@ -109,19 +230,7 @@ pub fn content_hash(dir: &Path) -> Result<String> {
 
 /// Loads the checkpoint in `dir`, checking its version and that it holds a model of `kind`.
 pub fn load(dir: &Path, kind: &str, device: &Device) -> Result<Checkpoint> {
-    let toml_path = dir.join("checkpoint.toml");
-    let text = std::fs::read_to_string(&toml_path).map_err(io(&toml_path))?;
-    let mut header: toml::Table =
-        toml::from_str(&text).map_err(|err| problem(&toml_path, err.to_string()))?;
-    let version = header
-        .get("format_version")
-        .and_then(toml::Value::as_integer);
-    if version != Some(CHECKPOINT_VERSION) {
-        return Err(problem(
-            &toml_path,
-            format!("format version {version:?}; this build reads {CHECKPOINT_VERSION}"),
-        ));
-    }
+    let (toml_path, mut header) = read_header(dir)?;
     let found = header
         .get("kind")
         .and_then(toml::Value::as_str)
@@ -137,6 +246,7 @@ pub fn load(dir: &Path, kind: &str, device: &Device) -> Result<Checkpoint> {
         .and_then(toml::Value::as_integer)
         .filter(|s| *s >= 0);
     let step = step.ok_or_else(|| problem(&toml_path, "no valid `step`".into()))? as u64;
+    let origin = parse_origin(&toml_path, &header)?;
     let Some(toml::Value::Table(config)) = header.remove("config") else {
         return Err(problem(&toml_path, "no `[config]` table".into()));
     };
@@ -168,12 +278,14 @@ pub fn load(dir: &Path, kind: &str, device: &Device) -> Result<Checkpoint> {
     Ok(Checkpoint {
         step,
         config,
+        origin,
         tensors,
     })
 }
 
 /// Copies the checkpoint of `kind` in `from` to `to` with only the tensors whose names `keep`
-/// accepts (an inference export: weights without optimiser moments), the same step and config.
+/// accepts (an inference export: weights without optimiser moments), the same step, config
+/// and origin.
 pub fn export(from: &Path, to: &Path, kind: &str, keep: impl Fn(&str) -> bool) -> Result<()> {
     let saved = load(from, kind, &Device::Cpu)?;
     let kept: Vec<(String, Tensor)> = saved
@@ -181,7 +293,14 @@ pub fn export(from: &Path, to: &Path, kind: &str, keep: impl Fn(&str) -> bool) -
         .into_iter()
         .filter(|(name, _)| keep(name))
         .collect();
-    save(to, kind, saved.step, saved.config, &kept)
+    save(
+        to,
+        kind,
+        saved.step,
+        saved.config,
+        saved.origin.as_ref(),
+        &kept,
+    )
 }
 
 fn problem(path: &Path, problem: String) -> NnError {

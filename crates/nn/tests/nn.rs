@@ -1,7 +1,8 @@
 //! Mish, AdamW resumption, checkpoints and normalisers.
 
 use candle_core::{Device, Tensor, Var};
-use subdiff_nn::{AdamW, AdamWConfig, NnError, Normalizer, Params, checkpoint, mish};
+use subdiff_nn::checkpoint::{self, Origin};
+use subdiff_nn::{AdamW, AdamWConfig, NnError, Normalizer, Params, mish};
 
 #[test]
 fn mish_matches_its_definition_and_keeps_finite_gradients_for_large_inputs() {
@@ -84,6 +85,7 @@ fn a_resumed_optimiser_continues_exactly_and_checkpoints_round_trip() {
         "toy",
         adam.steps(),
         config_table.clone(),
+        None,
         &tensors,
     )
     .unwrap();
@@ -104,7 +106,15 @@ fn bad_checkpoints_name_the_file_and_the_problem() {
     let device = Device::Cpu;
     let dir = tempfile::tempdir().unwrap();
     let t = Tensor::new(&[1.0f32, 2.0], &device).unwrap();
-    checkpoint::save(dir.path(), "toy", 3, toml::Table::new(), &[("a".into(), t)]).unwrap();
+    checkpoint::save(
+        dir.path(),
+        "toy",
+        3,
+        toml::Table::new(),
+        None,
+        &[("a".into(), t)],
+    )
+    .unwrap();
     let err = checkpoint::load(dir.path(), "diffuser", &device).unwrap_err();
     assert!(
         err.to_string()
@@ -124,7 +134,7 @@ fn bad_checkpoints_name_the_file_and_the_problem() {
     );
     assert!(err.to_string().contains("format version Some(7)"), "{err}");
 
-    checkpoint::save(dir.path(), "toy", 3, toml::Table::new(), &[]).unwrap();
+    checkpoint::save(dir.path(), "toy", 3, toml::Table::new(), None, &[]).unwrap();
     std::fs::write(dir.path().join("tensors.safetensors"), b"garbage").unwrap();
     let err = checkpoint::load(dir.path(), "toy", &device).unwrap_err();
     assert!(err.to_string().contains("not a safetensors file"), "{err}");
@@ -318,4 +328,56 @@ fn fused_mish_gradient_matches_finite_differences() {
             analytic[i]
         );
     }
+}
+
+#[test]
+fn checkpoints_carry_their_origin_and_refuse_another() {
+    let device = Device::Cpu;
+    let dir = tempfile::tempdir().unwrap();
+    let t = Tensor::new(&[1.0f32], &device).unwrap();
+    let rope = Origin::new("rope", Some("abc123"));
+    let save = |origin: Option<&Origin>| {
+        checkpoint::save(
+            dir.path(),
+            "toy",
+            1,
+            toml::Table::new(),
+            origin,
+            &[("a".into(), t.clone())],
+        )
+        .unwrap()
+    };
+    save(Some(&rope));
+    let loaded = checkpoint::load(dir.path(), "toy", &device).unwrap();
+    assert_eq!(loaded.origin.as_ref(), Some(&rope));
+    assert_eq!(checkpoint::origin(dir.path()).unwrap(), Some(rope.clone()));
+    assert!(loaded.ensure_origin(dir.path(), &rope).is_ok());
+    // Another task, or another simulation model, is refused with the folder named.
+    let err = loaded
+        .ensure_origin(dir.path(), &Origin::new("notebook", Some("abc123")))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("made for the `rope` task, not `notebook`"),
+        "{err}"
+    );
+    assert!(err.contains(&dir.path().display().to_string()), "{err}");
+    let err = rope.mismatch(&Origin::new("rope", Some("def456"))).unwrap();
+    assert!(err.contains("made on another rope model"), "{err}");
+    // An unknown fingerprint on either side is not a mismatch.
+    assert_eq!(rope.mismatch(&Origin::new("rope", None)), None);
+
+    // A checkpoint saved without an origin gets one by migration, once.
+    save(None);
+    assert_eq!(checkpoint::origin(dir.path()).unwrap(), None);
+    checkpoint::set_origin(dir.path(), &rope).unwrap();
+    assert_eq!(checkpoint::origin(dir.path()).unwrap(), Some(rope.clone()));
+    checkpoint::set_origin(dir.path(), &rope).unwrap();
+    let err = checkpoint::set_origin(dir.path(), &Origin::new("notebook", None)).unwrap_err();
+    assert!(
+        err.to_string().contains("already records another origin"),
+        "{err}"
+    );
+    let loaded = checkpoint::load(dir.path(), "toy", &device).unwrap();
+    assert_eq!(loaded.tensors["a"].to_vec1::<f32>().unwrap(), [1.0]);
 }

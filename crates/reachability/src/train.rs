@@ -9,7 +9,8 @@ use candle_core::{Device, Tensor};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use subdiff_dataset::Dataset;
-use subdiff_nn::{AdamW, Normalizer, checkpoint};
+use subdiff_nn::checkpoint::{self, Origin};
+use subdiff_nn::{AdamW, Normalizer};
 
 use crate::config::ReachabilityConfig;
 use crate::error::{ReachabilityError, Result};
@@ -24,6 +25,8 @@ pub struct Trainer<'a> {
     model: ReachabilityModel,
     optimizer: AdamW,
     dataset: &'a Dataset,
+    /// What the checkpoints record they were trained for: the dataset's task and model.
+    origin: Origin,
     train_ids: Vec<usize>,
 }
 
@@ -52,6 +55,7 @@ impl<'a> Trainer<'a> {
             model,
             optimizer,
             dataset,
+            origin: Origin::new(&dataset.meta().task, dataset.meta().model.as_deref()),
             train_ids,
         })
     }
@@ -61,6 +65,7 @@ impl<'a> Trainer<'a> {
         let saved = checkpoint::load(dir, KIND, device)?;
         let model = ReachabilityModel::from_checkpoint(&saved, dir, device)?;
         let mut trainer = Self::new(model.config(), dataset, device)?;
+        saved.ensure_origin(dir, &trainer.origin)?;
         trainer.model = model;
         trainer
             .optimizer
@@ -120,7 +125,15 @@ impl<'a> Trainer<'a> {
                 .named_tensors(self.model.params().device())?,
         );
         let config = toml::Table::try_from(self.model.config()).expect("configs serialise");
-        Ok(checkpoint::save(dir, KIND, self.steps(), config, &tensors)?)
+        let step = self.steps();
+        Ok(checkpoint::save(
+            dir,
+            KIND,
+            step,
+            config,
+            Some(&self.origin),
+            &tensors,
+        )?)
     }
 }
 

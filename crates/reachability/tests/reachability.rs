@@ -18,6 +18,7 @@ fn line_dataset_of(count: u64) -> Dataset {
         substeps: 1,
         seed: 0,
         keypoint_names: vec!["k0".into()],
+        model: None,
     };
     let horizon = 60;
     let mut dataset = Dataset::new(meta, horizon, 0).unwrap();

@@ -55,6 +55,7 @@ pub fn collect(
         keypoint_names: (0..task.model().num_keypoints())
             .map(|i| format!("{KEYPOINT_PREFIX}{i}"))
             .collect(),
+        model: Some(task.model().fingerprint()),
     };
     let ids: Vec<u64> = (0..plan.episodes as u64)
         .filter(|id| id % shards as u64 == shard as u64)

@@ -16,6 +16,7 @@ pub fn meta() -> DatasetMeta {
         substeps: 10,
         seed: 11,
         keypoint_names: vec!["k0".into(), "k1".into(), "k2".into()],
+        model: None,
     }
 }
 

@@ -15,6 +15,7 @@ pub fn toy_dataset() -> Dataset {
         substeps: 1,
         seed: 0,
         keypoint_names: vec!["k0".into()],
+        model: None,
     };
     let mut dataset = Dataset::new(meta, T, 0).unwrap();
     for id in 0..64u64 {

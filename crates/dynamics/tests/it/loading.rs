@@ -83,7 +83,7 @@ fn invalid_control_configs_are_refused() {
 }
 
 #[test]
-fn the_fingerprint_follows_what_is_simulated_not_how_the_file_is_written() {
+fn the_fingerprint_is_the_model_files_and_the_controls() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/models/chain.xml");
     let xml = std::fs::read_to_string(path).unwrap();
     let load = |xml: &str, control: ControlConfig| {
@@ -91,25 +91,13 @@ fn the_fingerprint_follows_what_is_simulated_not_how_the_file_is_written() {
     };
     let base = load(&xml, ControlConfig::default());
     assert_eq!(base.len(), 64, "{base}");
-    assert_eq!(
-        base,
-        Model::from_xml_path(path, ControlConfig::default())
-            .unwrap()
-            .fingerprint()
-    );
-    // A comment changes the file, not the model.
-    assert_eq!(
-        base,
-        load(&format!("<!-- edited -->\n{xml}"), ControlConfig::default())
-    );
-    // Another timestep, or another control, is another model.
-    assert!(xml.contains("timestep=\"0.002\""));
+    // The same text from the file or from a string.
+    let from_file = Model::from_xml_path(path, ControlConfig::default()).unwrap();
+    assert_eq!(base, from_file.fingerprint());
+    // Any edit of the file, or another control, is another model.
     assert_ne!(
         base,
-        load(
-            &xml.replace("timestep=\"0.002\"", "timestep=\"0.003\""),
-            ControlConfig::default()
-        )
+        load(&format!("<!-- edited -->\n{xml}"), ControlConfig::default())
     );
     let slower = ControlConfig {
         max_delta: 0.01,

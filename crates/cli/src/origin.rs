@@ -1,0 +1,48 @@
+//! Provenance checks: datasets and trained models are used only for the task, and on the
+//! simulation model, they were made for (the recorded [`Origin`]s against the task's own).
+
+use std::path::Path;
+
+use anyhow::{Result, anyhow};
+use subdiff_dataset::Dataset;
+use subdiff_nn::checkpoint::{self, Origin};
+use subdiff_planner::Method;
+use subdiff_tasks::Task;
+
+/// The checkpoint folders `method` loads from a models folder.
+pub fn folders(method: Method) -> Vec<&'static str> {
+    let (diffuser, reachability) = method.needs();
+    [("diffuser", diffuser), ("reachability", reachability)]
+        .into_iter()
+        .filter_map(|(folder, needed)| needed.then_some(folder))
+        .collect()
+}
+
+/// The origin of what is made for `task` today: its name and its model's fingerprint.
+pub fn expected(task: &dyn Task) -> Origin {
+    Origin::new(task.name(), Some(&task.model().fingerprint()))
+}
+
+/// Refuses a dataset (read from `path`) collected for another task or simulation model.
+pub fn check_dataset(path: &Path, dataset: &Dataset, task: &dyn Task) -> Result<()> {
+    let meta = dataset.meta();
+    match Origin::new(&meta.task, meta.model.as_deref()).mismatch(&expected(task)) {
+        Some(problem) => Err(anyhow!("{}: a dataset {problem}", path.display())),
+        None => Ok(()),
+    }
+}
+
+/// Refuses the checkpoints `folders` of `dir` if one records another origin than `task`'s.
+pub fn check_models(dir: &Path, folders: &[&str], task: &dyn Task) -> Result<()> {
+    let expected = expected(task);
+    for folder in folders {
+        let path = dir.join(folder);
+        if let Some(problem) = checkpoint::origin(&path)?.and_then(|o| o.mismatch(&expected)) {
+            return Err(anyhow!(
+                "{}: a model {problem} (pass --models, or --run, with models of this task)",
+                path.display()
+            ));
+        }
+    }
+    Ok(())
+}
