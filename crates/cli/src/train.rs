@@ -23,7 +23,8 @@ pub struct TrainArgs {
     /// The task (names the default dataset and run folder).
     #[arg(long)]
     task: String,
-    /// The training config (TOML; default: assets/configs/default.toml).
+    /// The training config (TOML), read over assets/configs/default.toml field by field
+    /// (default: that file alone).
     #[arg(long)]
     config: Option<PathBuf>,
     /// The dataset (default: runs/data/<task>.safetensors).
@@ -35,7 +36,7 @@ pub struct TrainArgs {
 }
 
 /// The training config file.
-#[derive(Deserialize)]
+#[derive(Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TrainConfig {
     /// Steps between checkpoints.
@@ -58,16 +59,45 @@ fn default_checkpoint_every() -> usize {
     500
 }
 
+/// The default training config, `assets/configs/default.toml`: every config file is read over
+/// it.
+fn default_config() -> PathBuf {
+    subdiff_tasks::assets_dir()
+        .join("configs")
+        .join("default.toml")
+}
+
+/// The training config at `path`, field by field over the default one: a field the file does
+/// not set is default.toml's (an empty file is exactly default.toml), not the library's.
+fn read_config(path: &Path) -> Result<TrainConfig> {
+    let table = |path: &Path| -> Result<toml::Table> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        toml::from_str(&text).with_context(|| format!("{}: invalid TOML", path.display()))
+    };
+    let mut config = table(&default_config())?;
+    overlay(&mut config, table(path)?);
+    config
+        .try_into()
+        .with_context(|| format!("{}: invalid training config", path.display()))
+}
+
+/// Writes `top` over `base`: tables merge key by key, any other value replaces.
+fn overlay(base: &mut toml::Table, top: toml::Table) {
+    for (key, value) in top {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(below)), toml::Value::Table(above)) => overlay(below, above),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
 /// Trains (or resumes), then evaluates.
 pub fn run(args: &TrainArgs) -> Result<()> {
-    let config_path = args
-        .config
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("assets/configs/default.toml"));
-    let text = std::fs::read_to_string(&config_path)
-        .with_context(|| format!("reading {}", config_path.display()))?;
-    let config: TrainConfig = toml::from_str(&text)
-        .with_context(|| format!("{}: invalid training config", config_path.display()))?;
+    let config_path = args.config.clone().unwrap_or_else(default_config);
+    let config = read_config(&config_path)?;
     let dataset_path = args
         .dataset
         .clone()
@@ -297,4 +327,56 @@ fn run_stage(
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_config_file_overrides_default_toml_field_by_field() {
+        let dir = tempfile::tempdir().unwrap();
+        let empty = dir.path().join("empty.toml");
+        std::fs::write(&empty, "").unwrap();
+        let default = read_config(&default_config()).unwrap();
+        assert_eq!(read_config(&empty).unwrap(), default);
+        // Not the library's defaults, which differ (and stay what older checkpoints mean).
+        let library: TrainConfig = toml::from_str("").unwrap();
+        assert_ne!(library.diffusion.steps, default.diffusion.steps);
+
+        // quick.toml: what it sets, and default.toml's values where it is silent.
+        let quick_path = default_config().with_file_name("quick.toml");
+        let quick = read_config(&quick_path).unwrap();
+        assert_eq!((quick.diffusion.steps, quick.diffusion.batch_size), (30, 8));
+        assert_eq!(quick.diffusion.model.hierarchy, [2, 3, 5]);
+        assert_eq!(
+            quick.diffusion.optimizer.learning_rate,
+            default.diffusion.optimizer.learning_rate
+        );
+        assert_eq!(
+            quick.diffusion.model.prediction,
+            default.diffusion.model.prediction
+        );
+        assert_eq!(quick.reachability.bins, default.reachability.bins);
+
+        // One field deep in a table, with the rest of that table kept.
+        let one = dir.path().join("one.toml");
+        std::fs::write(&one, "[diffusion.model.unet]\ndim = 64\n").unwrap();
+        let one = read_config(&one).unwrap();
+        assert_eq!(one.diffusion.model.unet.dim, 64);
+        assert_eq!(
+            one.diffusion.model.unet.kernel,
+            default.diffusion.model.unet.kernel
+        );
+        assert_eq!(one.diffusion.steps, default.diffusion.steps);
+
+        // Unknown keys are still refused by name, with the user's file named.
+        let typo = dir.path().join("typo.toml");
+        std::fs::write(&typo, "[diffusion]\nbatchsize = 3\n").unwrap();
+        let err = format!("{:#}", read_config(&typo).unwrap_err());
+        assert!(
+            err.contains("typo.toml") && err.contains("batchsize"),
+            "{err}"
+        );
+    }
 }
