@@ -33,8 +33,8 @@ pub struct CollectArgs {
     /// Worker threads; 0 = one per core (at most 1024).
     #[arg(long, default_value_t = 0, value_parser = crate::threads::parse)]
     threads: usize,
-    /// Trajectories per chunk file (what an interruption can lose at most).
-    #[arg(long, default_value_t = 250)]
+    /// Trajectories per chunk file (what an interruption can lose at most; at least 1).
+    #[arg(long, default_value_t = 250, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     chunk_size: usize,
 }
 
@@ -71,6 +71,11 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         (0, 1) => default_dataset(task.name()),
         (i, n) => Path::new(DATA_DIR).join(format!("{}.shard-{i}-of-{n}.safetensors", task.name())),
     });
+    anyhow::ensure!(
+        !out.is_dir(),
+        "{}: a folder; --out takes the dataset's file path",
+        out.display()
+    );
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }

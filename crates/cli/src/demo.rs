@@ -39,6 +39,8 @@ pub struct DemoArgs {
 /// Runs the demo.
 pub fn run(args: &DemoArgs) -> Result<()> {
     let task = RopeTask::new()?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating the output folder {}", args.out.display()))?;
     let set = TestSet::read(task.test_set_path(), &task)?;
     let pair = set
         .pairs

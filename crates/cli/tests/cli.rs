@@ -580,3 +580,58 @@ fn datasets_and_models_are_refused_for_another_task() {
     ];
     refused(&eval, "assets/checkpoints/notebook/diffuser");
 }
+
+#[test]
+fn output_paths_are_checked_before_the_work_and_each_cause_is_said_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("file");
+    std::fs::write(&file, "").unwrap();
+    let folder = dir.path().join("folder");
+    std::fs::create_dir(&folder).unwrap();
+    let (file, folder) = (file.display().to_string(), folder.display().to_string());
+    let inside_file = format!("{file}/quality.json");
+    let failure = |args: &[&str]| {
+        let run = subdiff(args, dir.path());
+        assert!(!run.status.success(), "{}", text(&run));
+        let message = text(&run);
+        assert_eq!(message.matches("error:").count(), 1, "{message}");
+        message
+    };
+    let message = failure(&["demo", "--out", &file]);
+    assert!(
+        message.contains(&file) && !message.contains("steps ("),
+        "{message}"
+    );
+    let collect = [
+        "collect",
+        "--task",
+        "rope",
+        "--episodes",
+        "2",
+        "--steps",
+        "3",
+    ];
+    let message = failure(&[&collect[..], &["--out", &folder]].concat());
+    assert!(message.contains("a folder; --out takes"), "{message}");
+    let leftovers = std::fs::read_dir(dir.path()).unwrap().count();
+    assert_eq!(leftovers, 2, "collect left files behind");
+    let message = failure(&[&collect[..], &["--chunk-size", "0", "--out", &file]].concat());
+    assert!(message.contains("--chunk-size"), "{message}");
+    let sample = [
+        "sample",
+        "--task",
+        "rope",
+        "--run",
+        "assets/checkpoints/rope",
+    ];
+    let message = failure(&[&sample[..], &["--out", &inside_file]].concat());
+    assert!(message.contains(&file), "{message}");
+    let message = failure(&[
+        "train",
+        "--task",
+        "rope",
+        "--dataset",
+        "/nowhere.safetensors",
+    ]);
+    assert_eq!(message.matches("No such file").count(), 1, "{message}");
+}

@@ -191,17 +191,19 @@ impl Dataset {
             .next()
             .ok_or_else(|| DatasetError::Invalid("nothing to merge".into()))?;
         for part in parts {
-            if (&part.meta, part.horizon, part.max_obstacles)
-                != (&merged.meta, merged.horizon, merged.max_obstacles)
-            {
+            let mut differences = merged.meta.differences(&part.meta);
+            for (name, ours, theirs) in [
+                ("horizon", merged.horizon, part.horizon),
+                ("max_obstacles", merged.max_obstacles, part.max_obstacles),
+            ] {
+                if ours != theirs {
+                    differences.push(format!("{name}: {ours} vs {theirs}"));
+                }
+            }
+            if !differences.is_empty() {
                 return Err(DatasetError::Invalid(format!(
-                    "cannot merge datasets of different runs: {:?} (T = {}, B = {}) and {:?} (T = {}, B = {})",
-                    merged.meta,
-                    merged.horizon,
-                    merged.max_obstacles,
-                    part.meta,
-                    part.horizon,
-                    part.max_obstacles
+                    "cannot merge datasets of different runs: {}",
+                    differences.join("; ")
                 )));
             }
             merged.ids.extend(part.ids);

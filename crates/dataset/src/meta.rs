@@ -87,6 +87,36 @@ impl DatasetMeta {
         Ok(meta)
     }
 
+    /// The fields in which `other` differs from this meta, each as `name: ours vs theirs`.
+    pub fn differences(&self, other: &Self) -> Vec<String> {
+        let mut differences = Vec::new();
+        let mut compare = |name: &str, ours: String, theirs: String| {
+            if ours != theirs {
+                differences.push(format!("{name}: {ours} vs {theirs}"));
+            }
+        };
+        compare("task", self.task.clone(), other.task.clone());
+        compare(
+            "timestep",
+            self.timestep.to_string(),
+            other.timestep.to_string(),
+        );
+        compare(
+            "substeps",
+            self.substeps.to_string(),
+            other.substeps.to_string(),
+        );
+        compare("seed", self.seed.to_string(), other.seed.to_string());
+        compare(
+            "keypoint_names",
+            self.keypoint_names.join(","),
+            other.keypoint_names.join(","),
+        );
+        let model = |m: &Option<String>| m.clone().unwrap_or_else(|| "unrecorded".into());
+        compare("model", model(&self.model), model(&other.model));
+        differences
+    }
+
     /// Checks the fields.
     pub(crate) fn validate(&self) -> Result<(), String> {
         if self.task.is_empty() {

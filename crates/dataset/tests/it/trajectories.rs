@@ -75,11 +75,21 @@ fn shards_merge_into_the_whole_run() {
 
     let mut other_meta = meta();
     other_meta.seed = 12;
-    let other = Dataset::new(other_meta, T, 3).unwrap();
-    assert!(matches!(
-        Dataset::merge(vec![dataset([0]), other]),
-        Err(DatasetError::Invalid(_))
-    ));
+    other_meta.model = Some("abc".into());
+    let other = Dataset::new(other_meta, T + 1, 3).unwrap();
+    // The error names each differing field with both values, and nothing else.
+    match Dataset::merge(vec![dataset([0]), other]) {
+        Err(DatasetError::Invalid(message)) => assert_eq!(
+            message,
+            format!(
+                "cannot merge datasets of different runs: seed: {} vs 12; model: unrecorded vs \
+                 abc; horizon: {T} vs {}",
+                meta().seed,
+                T + 1
+            ),
+        ),
+        other => panic!("expected a merge error, got {other:?}"),
+    }
     assert!(Dataset::merge(vec![]).is_err());
 }
 
