@@ -6,37 +6,72 @@
 mod mujoco;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, ExitStatus};
 
 use anyhow::{Context, Result, bail};
 
 const HELP: &str = "\
 cargo xtask <command> [args...]
 
-Commands:
+Commands of the workspace:
   setup             fetch MuJoCo 3.17.0 into .mujoco/lib (idempotent)
   test [args]       setup, then `cargo test --workspace [args]`
   bench [args]      setup, then every criterion benchmark (`cargo bench --workspace [args]`),
                     then the Python peers (mujoco.rollout, PyTorch); prints the side-by-side
                     tables
-  <other> [args]    setup, then the `subdiff` binary (release build): demo, collect,
-                    merge, coverage, train, sample, export, eval, testset;
-                    `cargo xtask <other> --help` for its options
   help              this text
+
+Commands of the `subdiff` binary (setup, then its release build; `cargo xtask <command>
+--help` for the options):
+  demo              run the Subgoal Diffuser on one rope test pair and plot what happened
+  collect           collect the random-policy dataset of a task
+  merge             merge dataset shards of one collection run
+  coverage          how near a dataset's states come to a task's test goals
+  train             train the reachability model and the subgoal diffuser (resumes a run)
+  sample            sample subgoal chains from a trained diffuser and measure them
+  export            export a training run's models for inference
+  migrate           record the task and model fingerprint in checkpoints saved without them
+  eval              run a method on a task's test pairs and report the paper's metric
+  testset           regenerate a task's test pairs by simulation
+
+Paths given to a command resolve against the folder you run it from; default paths against
+the workspace (runs/ for outputs, assets/ for models, configs and test sets).
 
 Environment:
   SUBDIFF_MUJOCO_DIR  use an existing MuJoCo 3.17.0 (a folder holding libmujoco.so.3.17.0)
   PYTHON              the interpreter whose pip fetches the wheel (default: python3)
+  SUBDIFF_ASSETS      the assets folder (default: the workspace's assets/)
+  SUBDIFF_RUNS        the folder of default outputs (default: the workspace's runs/)
 ";
 
+/// The `subdiff` binary's commands (run through its release build).
+const SUBDIFF_COMMANDS: [&str; 10] = [
+    "demo", "collect", "merge", "coverage", "train", "sample", "export", "migrate", "eval",
+    "testset",
+];
+
 fn main() {
-    if let Err(err) = run() {
-        eprintln!("error: {err:#}");
-        std::process::exit(1);
+    match run() {
+        Ok(status) if status.success() => {}
+        // What failed has said why: pass its exit code on, adding nothing.
+        Ok(status) => std::process::exit(exit_code(status)),
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            std::process::exit(1);
+        }
     }
 }
 
-fn run() -> Result<()> {
+/// The exit code of `status`, a signal's as the shells report it (128 + the signal).
+fn exit_code(status: ExitStatus) -> i32 {
+    use std::os::unix::process::ExitStatusExt;
+    status
+        .code()
+        .or_else(|| status.signal().map(|signal| 128 + signal))
+        .unwrap_or(1)
+}
+
+fn run() -> Result<ExitStatus> {
     let mut args = std::env::args().skip(1);
     let command = args.next().unwrap_or_else(|| "help".into());
     let rest: Vec<String> = args.collect();
@@ -44,41 +79,56 @@ fn run() -> Result<()> {
     match command.as_str() {
         "help" | "-h" | "--help" => {
             print!("{HELP}");
-            Ok(())
+            Ok(ExitStatus::default())
         }
-        "setup" => mujoco::setup(&root),
+        "setup" => mujoco::setup(&root).map(|()| ExitStatus::default()),
         "test" => {
             mujoco::setup(&root)?;
             cargo(&root, &["test", "--workspace"], &rest)
         }
         "bench" => {
             mujoco::setup(&root)?;
-            cargo(&root, &["bench", "--workspace"], &rest)?;
+            let status = cargo(&root, &["bench", "--workspace"], &rest)?;
+            if !status.success() {
+                return Ok(status);
+            }
             peers(&root)
         }
-        _ => {
+        command if SUBDIFF_COMMANDS.contains(&command) => {
             mujoco::setup(&root)?;
-            let mut cli_args = vec![command];
-            cli_args.extend(rest);
-            cargo(
+            let status = cargo(
                 &root,
-                &[
-                    "run",
-                    "--quiet",
-                    "--release",
-                    "--package",
-                    "subdiff-cli",
-                    "--",
-                ],
-                &cli_args,
-            )
+                &["build", "--quiet", "--release", "--package", "subdiff-cli"],
+                &[],
+            )?;
+            if !status.success() {
+                return Ok(status);
+            }
+            subdiff(&root, command, &rest)
         }
+        other => bail!("unknown command `{other}`; `cargo xtask help` lists the commands"),
     }
+}
+
+/// Runs the release `subdiff` in the caller's folder (so that the paths they give resolve
+/// there), its default outputs in the workspace's runs/ unless SUBDIFF_RUNS says otherwise.
+fn subdiff(root: &Path, command: &str, args: &[String]) -> Result<ExitStatus> {
+    let target =
+        std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
+    let binary = target.join("release").join("subdiff");
+    let mut child = Command::new(&binary);
+    child.arg(command).args(args);
+    if std::env::var_os("SUBDIFF_RUNS").is_none() {
+        child.env("SUBDIFF_RUNS", root.join("runs"));
+    }
+    child
+        .status()
+        .with_context(|| format!("cannot run {}", binary.display()))
 }
 
 /// Runs the Python peers of the benchmarks (MuJoCo's rollout, PyTorch's train step), each
 /// printing its side-by-side table.
-fn peers(root: &Path) -> Result<()> {
+fn peers(root: &Path) -> Result<ExitStatus> {
     let script = root.join("benches").join("peer").join("run.sh");
     for peer in ["rollout", "unet_train"] {
         let status = Command::new("bash")
@@ -88,25 +138,21 @@ fn peers(root: &Path) -> Result<()> {
             .status()
             .with_context(|| format!("cannot run {}", script.display()))?;
         if !status.success() {
-            bail!("{} {peer} failed ({status})", script.display());
+            return Ok(status);
         }
     }
-    Ok(())
+    Ok(ExitStatus::default())
 }
 
-/// Runs `cargo <fixed> <extra>` in the workspace and fails when it fails.
-fn cargo(root: &Path, fixed: &[&str], extra: &[String]) -> Result<()> {
+/// Runs `cargo <fixed> <extra>` in the workspace; its status.
+fn cargo(root: &Path, fixed: &[&str], extra: &[String]) -> Result<ExitStatus> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let status = Command::new(&cargo)
+    Command::new(&cargo)
         .args(fixed)
         .args(extra)
         .current_dir(root)
         .status()
-        .with_context(|| format!("cannot run {cargo}"))?;
-    if !status.success() {
-        bail!("`cargo {}` failed ({status})", fixed.join(" "));
-    }
-    Ok(())
+        .with_context(|| format!("cannot run {cargo}"))
 }
 
 fn workspace_root() -> PathBuf {
@@ -114,4 +160,27 @@ fn workspace_root() -> PathBuf {
         .parent()
         .expect("xtask lives one level below the workspace root")
         .to_path_buf()
+}
+
+#[cfg(test)]
+mod tests {
+    use std::os::unix::process::ExitStatusExt;
+
+    use super::*;
+
+    #[test]
+    fn exit_codes_pass_through_and_signals_become_128_plus_the_signal() {
+        // Raw wait statuses: an exit code in the second byte, a signal in the first.
+        assert_eq!(exit_code(ExitStatus::from_raw(2 << 8)), 2);
+        assert_eq!(exit_code(ExitStatus::from_raw(101 << 8)), 101);
+        assert_eq!(exit_code(ExitStatus::from_raw(9)), 137);
+        assert!(ExitStatus::default().success());
+    }
+
+    #[test]
+    fn the_help_lists_every_subdiff_command() {
+        for command in SUBDIFF_COMMANDS {
+            assert!(HELP.contains(&format!("\n  {command} ")), "{command}");
+        }
+    }
 }

@@ -1,12 +1,14 @@
 //! `subdiff collect` and `subdiff merge`: the random-policy dataset.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use subdiff_dataset::Dataset;
 use subdiff_tasks::{CollectPlan, RandomPolicyConfig, TestSet, collect, coverage, task_by_name};
+
+use crate::runs::runs;
 
 /// Options of `subdiff collect`.
 #[derive(clap::Args)]
@@ -52,12 +54,9 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
-/// Where collected datasets go.
-const DATA_DIR: &str = "runs/data";
-
 /// A task's dataset when no file is named: `runs/data/<task>.safetensors`.
 pub fn default_dataset(task: &str) -> PathBuf {
-    Path::new(DATA_DIR).join(format!("{task}.safetensors"))
+    runs(&format!("data/{task}.safetensors"))
 }
 
 /// Collects, then reports throughput and the coverage of the test goals.
@@ -69,7 +68,10 @@ pub fn run(args: &CollectArgs) -> Result<()> {
     let task = task_by_name(&args.task)?;
     let out = args.out.clone().unwrap_or_else(|| match args.shard {
         (0, 1) => default_dataset(task.name()),
-        (i, n) => Path::new(DATA_DIR).join(format!("{}.shard-{i}-of-{n}.safetensors", task.name())),
+        (i, n) => runs(&format!(
+            "data/{}.shard-{i}-of-{n}.safetensors",
+            task.name()
+        )),
     });
     anyhow::ensure!(
         !out.is_dir(),

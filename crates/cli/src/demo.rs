@@ -8,6 +8,7 @@ use subdiff_planner::Method;
 use subdiff_tasks::{RopeTask, Task, TestSet, run_episode};
 
 use crate::eval::{load_models, planner_config, shipped_models};
+use crate::runs::runs;
 use crate::{episode_plot, report};
 
 /// Options of `subdiff demo`.
@@ -31,16 +32,17 @@ pub struct DemoArgs {
     /// Rollout threads; 0 = one per core (at most 1024).
     #[arg(long, default_value_t = 0, value_parser = crate::threads::parse)]
     threads: usize,
-    /// The output folder.
-    #[arg(long, default_value = "runs/demo")]
-    out: PathBuf,
+    /// The output folder (default: runs/demo).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 /// Runs the demo.
 pub fn run(args: &DemoArgs) -> Result<()> {
     let task = RopeTask::new()?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating the output folder {}", args.out.display()))?;
+    let out = args.out.clone().unwrap_or_else(|| runs("demo"));
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("creating the output folder {}", out.display()))?;
     let set = TestSet::read(task.test_set_path(), &task)?;
     let pair = set
         .pairs
@@ -78,16 +80,16 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         record.min_distance_cm()
     );
     report::write(
-        &args.out,
+        &out,
         task.name(),
         args.method.name(),
         &[0],
         std::slice::from_ref(&record),
     )?;
-    episode_plot::write(&args.out.join("episode.svg"), &record)?;
+    episode_plot::write(&out.join("episode.svg"), &record)?;
     say!(
         "wrote {}/{{results.json,distances.csv,plot.svg,episode.svg}}",
-        args.out.display()
+        out.display()
     );
     Ok(())
 }

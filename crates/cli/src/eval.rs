@@ -9,6 +9,7 @@ use subdiff_planner::{Method, Models, PlannerConfig};
 use subdiff_tasks::{Task, TestSet, run_episode, task_by_name};
 
 use crate::kept::Keeper;
+use crate::runs::runs;
 use crate::{origin, report};
 
 /// Options of `subdiff eval`.
@@ -108,9 +109,10 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         .expect("a valid template")
         .progress_chars("=> "),
     );
-    let out = args.out.clone().unwrap_or_else(|| {
-        Path::new("runs/eval").join(format!("{}-{}", task.name(), planner.name()))
-    });
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| runs(&format!("eval/{}-{}", task.name(), planner.name())));
     // Each finished episode is kept in `<out>/episodes/` under the key of all that decides
     // it, so that an interrupted (or repeated) evaluation recomputes only what would change.
     let keeper = Keeper::new(

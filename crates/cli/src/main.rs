@@ -15,6 +15,7 @@ mod kept;
 mod migrate;
 mod origin;
 mod report;
+mod runs;
 mod sample;
 mod testset;
 mod threads;

@@ -15,6 +15,7 @@ use subdiff_reachability::{ReachabilityConfig, Trainer, evaluate, split};
 use subdiff_tasks::task_by_name;
 
 use crate::collect::default_dataset;
+use crate::runs::runs;
 use crate::{curve, origin, report};
 
 /// Options of `subdiff train`.
@@ -52,7 +53,7 @@ struct TrainConfig {
 
 /// A task's training run when no folder is named: `runs/train/<task>`.
 pub fn default_run(task: &str) -> PathBuf {
-    Path::new("runs/train").join(task)
+    runs(&format!("train/{task}"))
 }
 
 fn default_checkpoint_every() -> usize {
