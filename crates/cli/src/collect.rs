@@ -102,9 +102,26 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         .progress_chars("=> "),
     );
     bar.set_message(task.name().to_string());
+    let parts = subdiff_tasks::parts_dir(&out);
+    if parts.is_dir() {
+        let chunks = std::fs::read_dir(&parts).map_or(0, |entries| {
+            entries
+                .filter(|e| {
+                    e.as_ref()
+                        .is_ok_and(|e| e.path().extension() == Some("safetensors".as_ref()))
+                })
+                .count()
+        });
+        say!(
+            "resuming from {}: {chunks} finished chunk(s) of {} trajectories are kept",
+            parts.display(),
+            args.chunk_size
+        );
+    }
     let began = Instant::now();
+    // The workers report out of order: the bar shows the most done so far.
     let dataset = collect(task.as_ref(), &config, &plan, &out, &|done| {
-        bar.set_position(done as u64)
+        bar.set_position(bar.position().max(done as u64))
     })?;
     bar.finish_and_clear();
     let seconds = began.elapsed().as_secs_f64();

@@ -5,9 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use subdiff_planner::Method;
-use subdiff_tasks::{RopeTask, Task, TestSet, run_episode};
+use subdiff_tasks::{RopeTask, Task, TestSet, run_episode_with_progress};
 
-use crate::eval::{load_models, planner_config, shipped_models};
+use crate::eval::{load_models, planner_config, shipped_models, steps_bar};
 use crate::runs::runs;
 use crate::{episode_plot, report};
 
@@ -64,7 +64,18 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let models = load_models(&dir, args.method, &task)?;
     let config = planner_config(args.config.as_deref())?;
     let mut planner = args.method.planner(model, &config, &models, args.threads)?;
-    let record = run_episode(&task, planner.as_mut(), &task.episode(pair)?, args.steps)?;
+    let bar = steps_bar(args.steps.unwrap_or(task.episode_limit()) as u64);
+    let record = run_episode_with_progress(
+        &task,
+        planner.as_mut(),
+        &task.episode(pair)?,
+        args.steps,
+        &mut |done, distance| {
+            bar.set_position(done as u64);
+            bar.set_message(format!("{}, {distance:.1} cm", pair.name));
+        },
+    )?;
+    bar.finish_and_clear();
     for (t, d) in record.distances_cm.iter().enumerate().step_by(25) {
         // The step planned at t (the last one for the final state).
         let planned = record.steps.get(t).or(record.steps.last());

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use subdiff_planner::{Method, Models, PlannerConfig};
-use subdiff_tasks::{Task, TestSet, run_episode, task_by_name};
+use subdiff_tasks::{Task, TestSet, run_episode_with_progress, task_by_name};
 
 use crate::kept::Keeper;
 use crate::runs::runs;
@@ -71,6 +71,17 @@ pub fn shipped_models(task: &str) -> PathBuf {
     subdiff_tasks::assets_dir().join("checkpoints").join(task)
 }
 
+/// A progress bar over `total` control steps, its message the episode and its distance.
+pub fn steps_bar(total: u64) -> ProgressBar {
+    ProgressBar::new(total).with_style(
+        ProgressStyle::with_template(
+            "{msg:>32} [{bar:30}] {pos}/{len} steps, {elapsed} elapsed, ETA {eta}",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    )
+}
+
 /// The models `method` needs from `dir`, refused if made for another task or simulation.
 pub fn load_models(dir: &Path, method: Method, task: &dyn Task) -> Result<Models> {
     origin::check_models(dir, &origin::folders(method), task)?;
@@ -102,13 +113,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         .planner(task.model(), &config, &models, args.threads)?;
     let steps = args.steps.unwrap_or(task.episode_limit());
     let episodes_total = set.pairs.len() * args.seeds.len();
-    let bar = ProgressBar::new((episodes_total * steps) as u64).with_style(
-        ProgressStyle::with_template(
-            "{msg:>24} [{bar:30}] {pos}/{len} steps, {elapsed} elapsed, ETA {eta}",
-        )
-        .expect("a valid template")
-        .progress_chars("=> "),
-    );
+    let bar = steps_bar((episodes_total * steps) as u64);
     let out = args
         .out
         .clone()
@@ -142,18 +147,29 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let mut records = Vec::new();
     for (seed, pair, mut slot) in slots {
         bar.set_message(format!("{} seed {seed}", pair.name));
+        let before = bar.position();
         let (record, origin) = match slot.kept.take() {
             Some(record) => (record, " (kept)"),
             None => {
                 let mut episode = task.episode(pair)?;
                 episode.seed = episode.seed.wrapping_add(seed);
-                let record = run_episode(task.as_ref(), planner.as_mut(), &episode, Some(steps))
-                    .with_context(|| format!("pair `{}`", pair.name))?;
+                let mut step_done = |done: usize, distance: f64| {
+                    bar.set_position(before + done as u64);
+                    bar.set_message(format!("{} seed {seed}, {distance:.1} cm", pair.name));
+                };
+                let record = run_episode_with_progress(
+                    task.as_ref(),
+                    planner.as_mut(),
+                    &episode,
+                    Some(steps),
+                    &mut step_done,
+                )
+                .with_context(|| format!("pair `{}`", pair.name))?;
                 keeper.keep(&slot, &record)?;
                 (record, "")
             }
         };
-        bar.inc(steps as u64);
+        bar.set_position(before + steps as u64);
         // `println` through the bar, so that lines show without a terminal too.
         let checks = record.outcome.as_ref().map_or(String::new(), |outcome| {
             let failed: Vec<String> = outcome

@@ -18,11 +18,28 @@ pub struct TestSetArgs {
     /// Where to write (default: assets/testsets/<task>.toml, or <task>-validation.toml).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace an existing file. Test sets are frozen once a method has run on them: a new
+    /// set goes in a new file.
+    #[arg(long)]
+    force: bool,
 }
 
 /// Generates and writes the test set, printing each pair's start-to-goal distance.
 pub fn run(args: &TestSetArgs) -> Result<()> {
     let task = task_by_name(&args.task)?;
+    let path = args.out.clone().unwrap_or_else(|| {
+        if args.validation {
+            task.validation_set_path()
+        } else {
+            task.test_set_path()
+        }
+    });
+    anyhow::ensure!(
+        args.force || !path.exists(),
+        "{} exists: test sets are frozen once a method has run on them; write a new set with \
+         --out, or replace this one with --force",
+        path.display()
+    );
     let pairs = if args.validation {
         task.generate_validation_pairs()?
     } else {
@@ -38,13 +55,6 @@ pub fn run(args: &TestSetArgs) -> Result<()> {
             distance_cm(start, &pair.goal)
         );
     }
-    let path = args.out.clone().unwrap_or_else(|| {
-        if args.validation {
-            task.validation_set_path()
-        } else {
-            task.test_set_path()
-        }
-    });
     TestSet {
         task: task.name().to_string(),
         pairs,

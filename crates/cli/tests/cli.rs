@@ -597,6 +597,12 @@ fn output_paths_are_checked_before_the_work_and_each_cause_is_said_once() {
         assert_eq!(message.matches("error:").count(), 1, "{message}");
         message
     };
+    // A tracked test set is not overwritten without --force.
+    let message = failure(&["testset", "--task", "rope"]);
+    assert!(
+        message.contains("rope.toml exists") && message.contains("--force"),
+        "{message}"
+    );
     let message = failure(&["demo", "--out", &file]);
     assert!(
         message.contains(&file) && !message.contains("steps ("),

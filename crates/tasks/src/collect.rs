@@ -9,6 +9,7 @@
 //! bytes at any thread count, and merged shards equal the whole run.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 use subdiff_dataset::{Dataset, DatasetMeta};
@@ -32,7 +33,8 @@ pub struct CollectPlan {
 }
 
 /// Collects the plan's trajectories into `out`; `progress` is told how many trajectories are
-/// done (including those found finished on disk) each time a chunk completes.
+/// done (including those found finished on disk) as each trajectory completes (the count may
+/// arrive out of order from the worker threads: take the largest).
 pub fn collect(
     task: &dyn Task,
     config: &RandomPolicyConfig,
@@ -70,11 +72,19 @@ pub fn collect(
     for (j, chunk_ids) in ids.chunks(plan.chunk_size).enumerate() {
         let path = parts.join(format!("chunk-{j:05}.safetensors"));
         let chunk = match finished_chunk(&path, &meta, config.horizon, chunk_ids) {
-            Some(chunk) => chunk,
+            Some(chunk) => {
+                progress(done + chunk.len());
+                chunk
+            }
             None => {
+                let finished = AtomicUsize::new(done);
                 let trajectories = chunk_ids
                     .par_iter()
-                    .map(|&id| collect_trajectory(task, config, plan.seed, id))
+                    .map(|&id| {
+                        let trajectory = collect_trajectory(task, config, plan.seed, id)?;
+                        progress(finished.fetch_add(1, Ordering::Relaxed) + 1);
+                        Ok(trajectory)
+                    })
                     .collect::<Result<Vec<_>>>()?;
                 let mut chunk = Dataset::new(meta.clone(), config.horizon, task.max_obstacles())?;
                 for trajectory in &trajectories {
@@ -85,7 +95,6 @@ pub fn collect(
             }
         };
         done += chunk.len();
-        progress(done);
         chunks.push(chunk);
     }
     let dataset = if chunks.is_empty() {

@@ -72,6 +72,18 @@ pub fn run_episode(
     episode: &Episode,
     steps: Option<usize>,
 ) -> Result<EpisodeRecord> {
+    run_episode_with_progress(task, planner, episode, steps, &mut |_, _| {})
+}
+
+/// [`run_episode`], telling `progress` after each control step how many are done and the
+/// distance to the goal (cm).
+pub fn run_episode_with_progress(
+    task: &dyn Task,
+    planner: &mut dyn Planner,
+    episode: &Episode,
+    steps: Option<usize>,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<EpisodeRecord> {
     let name = planner.name().to_string();
     let planner_error = |step, source| TaskError::Planner {
         planner: name.clone(),
@@ -105,10 +117,10 @@ pub fn run_episode(
         });
         sim.step(plan.command)?;
         observation = sim.observe();
-        record
-            .distances_cm
-            .push(distance_cm(&observation.stacked_keypoints(), &episode.goal));
+        let distance = distance_cm(&observation.stacked_keypoints(), &episode.goal);
+        record.distances_cm.push(distance);
         record.gripper.push(observation.gripper);
+        progress(step + 1, distance);
     }
     record.final_keypoints = observation.stacked_keypoints();
     record.outcome = task.outcome(&sim, &record.gripper, &episode.scene);

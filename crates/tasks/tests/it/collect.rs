@@ -104,7 +104,9 @@ fn an_interrupted_run_keeps_its_finished_chunks() {
         progress.lock().unwrap().push(done)
     })
     .unwrap();
-    assert_eq!(reported, [2, 4, 6]);
+    // Each kept chunk at once, each recomputed trajectory as it finishes (in any order).
+    reported.sort_unstable();
+    assert_eq!(reported, [2, 3, 4, 5, 6]);
     assert_eq!(resumed.actions(0)[0], 0.0123f32);
     assert_eq!(resumed.actions(2), reference.actions(2));
     assert_eq!(resumed.keypoints(3), reference.keypoints(3));

@@ -5,6 +5,7 @@ use std::time::Duration;
 use subdiff_dynamics::{Observation, PhysicsState};
 use subdiff_tasks::{
     Episode, PlanStep, Planner, PlannerError, RopeTask, Task, TestSet, run_episode,
+    run_episode_with_progress,
 };
 
 /// Replays a fixed list of controls, then holds still.
@@ -57,7 +58,15 @@ fn the_runner_records_the_metric_at_every_step() {
         controls,
         resets: 0,
     };
-    let record = run_episode(&task, &mut planner, &episode, Some(120)).unwrap();
+    let mut told = Vec::new();
+    let record =
+        run_episode_with_progress(&task, &mut planner, &episode, Some(120), &mut |s, d| {
+            told.push((s, d))
+        })
+        .unwrap();
+    // Told after every step, with the distance the record keeps.
+    let expected: Vec<(usize, f64)> = (1..=120).map(|s| (s, record.distances_cm[s])).collect();
+    assert_eq!(told, expected);
     assert_eq!(planner.resets, 1);
     assert_eq!(record.distances_cm.len(), 121);
     assert_eq!(record.gripper.len(), 121);
