@@ -41,6 +41,15 @@ pub fn write_png(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<()> 
     std::fs::rename(&partial, path).with_context(|| format!("writing {}", path.display()))
 }
 
+/// A loss tick as people write it: 2.5, 0.31, 0.0042, 3.1e-5.
+fn loss_label(v: f32) -> String {
+    match v {
+        v if v >= 1.0 => format!("{v:.1}"),
+        v if v >= 1e-3 => format!("{:.*}", (2 - v.log10().floor() as i32).max(0) as usize, v),
+        v => format!("{v:.1e}"),
+    }
+}
+
 fn draw(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<(), Box<dyn std::error::Error>> {
     let finite: Vec<(u64, f32)> = losses
         .iter()
@@ -69,7 +78,9 @@ fn draw(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<(), Box<dyn s
     chart
         .configure_mesh()
         .x_desc("step")
-        .y_desc("loss")
+        .y_desc("loss (log scale)")
+        .y_labels(8)
+        .y_label_formatter(&|v| loss_label(*v))
         .label_style((SANS, 14))
         .draw()?;
     chart.draw_series(LineSeries::new(
@@ -96,4 +107,18 @@ fn draw(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<(), Box<dyn s
     }
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::loss_label;
+
+    #[test]
+    fn loss_ticks_read_as_numbers_people_write() {
+        let labels: Vec<String> = [2.5f32, 0.314, 0.0425, 0.00421, 3.1e-5]
+            .into_iter()
+            .map(loss_label)
+            .collect();
+        assert_eq!(labels, ["2.5", "0.314", "0.0425", "0.00421", "3.1e-5"]);
+    }
 }

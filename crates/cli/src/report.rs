@@ -199,7 +199,7 @@ fn plot(svg: &mut String, task: &str, method: &str, records: &[EpisodeRecord]) -
         .draw()?;
 
     let panels = right.split_evenly((2, columns));
-    for (panel, r) in panels.iter().zip(records) {
+    for (i, (panel, r)) in panels.iter().zip(records).enumerate() {
         let (goal, last) = (top_view(&r.goal), top_view(&r.final_keypoints));
         let (x_range, y_range) = square_around(goal.iter().chain(&last));
         let mut top = ChartBuilder::on(panel)
@@ -209,10 +209,27 @@ fn plot(svg: &mut String, task: &str, method: &str, records: &[EpisodeRecord]) -
             )
             .margin(6)
             .build_cartesian_2d(x_range, y_range)?;
-        top.draw_series(LineSeries::new(goal.clone(), RED.stroke_width(1)))?;
-        top.draw_series(goal.iter().map(|&p| Circle::new(p, 2, RED.filled())))?;
-        top.draw_series(LineSeries::new(last.clone(), BLUE.stroke_width(2)))?;
-        top.draw_series(last.iter().map(|&p| Circle::new(p, 2, BLUE.filled())))?;
+        let drawn = [
+            (goal, RED.to_rgba(), 1, "goal (top view)"),
+            (last, BLUE.to_rgba(), 2, "final keypoints"),
+        ];
+        for (points, color, width, label) in drawn {
+            let line =
+                top.draw_series(LineSeries::new(points.clone(), color.stroke_width(width)))?;
+            // The first panel says which is which, for all of them.
+            if i == 0 {
+                line.label(label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], color));
+            }
+            top.draw_series(points.iter().map(|&p| Circle::new(p, 2, color.filled())))?;
+        }
+        if i == 0 {
+            top.configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font((SANS, 10))
+                .draw()?;
+        }
     }
     root.present()?;
     Ok(())

@@ -274,6 +274,8 @@ fn eval_writes_its_reports_and_bad_input_is_one_clear_error() {
     }
     let csv = std::fs::read_to_string(dir.path().join("eval/distances.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 4); // header, start and 3 steps
+    let plot = std::fs::read_to_string(dir.path().join("eval/plot.svg")).unwrap();
+    assert!(plot.contains("goal (top view)") && plot.contains("final keypoints"));
 
     // A closed standard output ends the output, never the evaluation.
     let piped = dir.path().join("piped").display().to_string();
