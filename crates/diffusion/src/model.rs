@@ -82,6 +82,9 @@ impl Default for DiffuserConfig {
 }
 
 impl DiffuserConfig {
+    /// The longest chain a level may have (the paper's finest is 17).
+    pub const MAX_CHAIN: usize = 1_000;
+
     /// Checks the fields.
     pub fn validate(&self) -> Result<()> {
         self.unet.validate()?;
@@ -96,9 +99,11 @@ impl DiffuserConfig {
         if self.hierarchy.len() < 2
             || self.hierarchy[0] != 2
             || self.hierarchy.windows(2).any(|w| w[1] <= w[0])
+            || self.hierarchy.last().is_some_and(|&m| m > Self::MAX_CHAIN)
         {
             return fail(format!(
-                "the hierarchy must start at 2 and grow: {:?}",
+                "the hierarchy must start at 2 and grow, to at most {} subgoals: {:?}",
+                Self::MAX_CHAIN,
                 self.hierarchy
             ));
         }
@@ -183,7 +188,10 @@ impl SubgoalDiffuser {
         let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
         let config: TrainConfig = saved.config_as().map_err(mismatch)?;
         let normalizer = Normalizer::from_named(&saved.tensors).map_err(mismatch)?;
-        let model = Self::new(&config.model, normalizer, Params::new(config.seed, device))?;
+        // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
+        let params = Params::new(config.seed, device).with_limit(saved.scalars());
+        let model =
+            Self::new(&config.model, normalizer, params).map_err(|e| mismatch(e.to_string()))?;
         model
             .unet
             .params()

@@ -28,10 +28,18 @@ impl Default for ScheduleConfig {
 }
 
 impl ScheduleConfig {
-    /// Checks the fields: K ≥ 1, a finite s ≥ 0, β_max in (0, 1).
+    /// The largest K accepted: ten times DDPM's 1,000; more is a corrupt value, not a model.
+    pub const MAX_STEPS: usize = 10_000;
+
+    /// Checks the fields: 1 ≤ K ≤ [`MAX_STEPS`](Self::MAX_STEPS), a finite s ≥ 0, β_max in
+    /// (0, 1).
     pub fn validate(&self) -> Result<(), String> {
-        if self.steps == 0 {
-            return Err("schedule: steps (K) must be at least 1".into());
+        if self.steps == 0 || self.steps > Self::MAX_STEPS {
+            return Err(format!(
+                "schedule: steps (K) must be in 1..={}, got {}",
+                Self::MAX_STEPS,
+                self.steps
+            ));
         }
         if !(self.offset.is_finite() && self.offset >= 0.0) {
             return Err(format!(

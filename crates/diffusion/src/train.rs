@@ -132,6 +132,16 @@ impl<'a> DiffusionTrainer<'a> {
         ids: Vec<usize>,
         device: &Device,
     ) -> Result<Self> {
+        Self::with_params(config, dataset, ids, Params::new(config.seed, device))
+    }
+
+    /// [`DiffusionTrainer::new`] drawing the model's parameters from `params`.
+    fn with_params(
+        config: &TrainConfig,
+        dataset: &'a Dataset,
+        ids: Vec<usize>,
+        params: Params,
+    ) -> Result<Self> {
         config.validate()?;
         let finest = config.model.hierarchy.last().copied().unwrap_or(0);
         if ids.is_empty() || ids.iter().any(|&i| i >= dataset.len()) {
@@ -161,8 +171,7 @@ impl<'a> DiffusionTrainer<'a> {
             Normalization::Standard => Normalizer::fit(states, d, 1e-3),
             Normalization::Range => Normalizer::fit_range(states, d, 1e-3),
         };
-        let model =
-            SubgoalDiffuser::new(&config.model, normalizer, Params::new(config.seed, device))?;
+        let model = SubgoalDiffuser::new(&config.model, normalizer, params)?;
         let optimizer = AdamW::new(config.optimizer.clone(), model.unet().params())?;
         let ema = model
             .unet()
@@ -340,7 +349,9 @@ impl<'a> DiffusionTrainer<'a> {
         let saved = checkpoint::load(dir, KIND, device)?;
         let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
         let config: TrainConfig = saved.config_as().map_err(mismatch)?;
-        let mut trainer = Self::new(&config, dataset, ids, device)?;
+        // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
+        let params = Params::new(config.seed, device).with_limit(saved.scalars());
+        let mut trainer = Self::with_params(&config, dataset, ids, params)?;
         saved.ensure_origin(dir, &trainer.origin)?;
         let params = trainer.model.unet().params();
         params.load(&saved.tensors, "").map_err(mismatch)?;

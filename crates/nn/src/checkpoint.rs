@@ -74,6 +74,12 @@ pub struct Checkpoint {
 }
 
 impl Checkpoint {
+    /// The scalars its tensors hold in all: the most a model rebuilt from it can need (see
+    /// [`Params::with_limit`](crate::Params::with_limit)).
+    pub fn scalars(&self) -> usize {
+        self.tensors.values().map(Tensor::elem_count).sum()
+    }
+
     /// Refuses this checkpoint (of folder `dir`) for data of origin `expected`, if its own
     /// recorded origin does not match.
     pub fn ensure_origin(&self, dir: &Path, expected: &Origin) -> Result<()> {

@@ -8,7 +8,7 @@ use candle_core::{DType, Device, Tensor, Var};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::error::Result;
+use crate::error::{NnError, Result};
 
 /// Named parameters and the seeded stream that initialises them. Cloning shares the
 /// parameters (candle variables are reference-counted).
@@ -17,6 +17,8 @@ pub struct Params {
     vars: BTreeMap<String, Var>,
     rng: ChaCha8Rng,
     device: Device,
+    /// The most scalars the parameters may hold in all, if bounded.
+    limit: Option<usize>,
 }
 
 impl Params {
@@ -26,12 +28,36 @@ impl Params {
             vars: BTreeMap::new(),
             rng: ChaCha8Rng::seed_from_u64(seed),
             device: device.clone(),
+            limit: None,
+        }
+    }
+
+    /// The same store, refusing to create parameters beyond `limit` scalars in all: a model
+    /// rebuilt to load a checkpoint needs no more than the checkpoint holds, so a corrupt
+    /// config (a width of 10¹¹) is an error instead of an allocation that ends the process.
+    pub fn with_limit(mut self, limit: usize) -> Self {
+        self.limit = Some(limit);
+        self
+    }
+
+    /// The scalars of `shape`, if the store has room for them.
+    fn room_for(&self, name: &str, shape: &[usize]) -> Result<usize> {
+        let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
+        let total = count.and_then(|c| c.checked_add(self.count()));
+        match (count, total, self.limit) {
+            (Some(count), Some(total), limit) if limit.is_none_or(|l| total <= l) => Ok(count),
+            _ => Err(NnError::Shape(format!(
+                "parameter `{name}` of shape {shape:?} would exceed the {} scalars the model \
+                 may hold",
+                self.limit
+                    .map_or("addressable".to_string(), |l| l.to_string())
+            ))),
         }
     }
 
     /// A new parameter `name` of `shape`, uniform in ±`bound` (f32).
     pub fn uniform(&mut self, name: &str, shape: &[usize], bound: f64) -> Result<Tensor> {
-        let count: usize = shape.iter().product();
+        let count = self.room_for(name, shape)?;
         let values: Vec<f32> = (0..count)
             .map(|_| self.rng.random_range(-bound..=bound) as f32)
             .collect();
@@ -40,6 +66,7 @@ impl Params {
 
     /// A new parameter `name` filled with `value`.
     pub fn constant(&mut self, name: &str, shape: &[usize], value: f32) -> Result<Tensor> {
+        self.room_for(name, shape)?;
         self.insert(name, Tensor::full(value, shape, &self.device)?)
     }
 

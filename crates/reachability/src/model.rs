@@ -31,8 +31,16 @@ impl ReachabilityModel {
         normalizer: Normalizer,
         device: &Device,
     ) -> Result<Self> {
+        Self::with_params(config, normalizer, Params::new(config.seed, device))
+    }
+
+    /// A model drawing its parameters from `params`.
+    fn with_params(
+        config: &ReachabilityConfig,
+        normalizer: Normalizer,
+        mut params: Params,
+    ) -> Result<Self> {
         config.validate().map_err(ReachabilityError::Config)?;
-        let mut params = Params::new(config.seed, device);
         let mut layers = Vec::new();
         let mut width = 3 * normalizer.dim();
         for i in 0..config.layers {
@@ -85,8 +93,14 @@ impl ReachabilityModel {
     pub(crate) fn from_checkpoint(saved: &Checkpoint, dir: &Path, device: &Device) -> Result<Self> {
         let mismatch = |p: String| ReachabilityError::Mismatch(format!("{}: {p}", dir.display()));
         let config: ReachabilityConfig = saved.config_as().map_err(mismatch)?;
+        config
+            .validate()
+            .map_err(|p| mismatch(format!("config: {p}")))?;
         let normalizer = Normalizer::from_named(&saved.tensors).map_err(mismatch)?;
-        let model = Self::new(&config, normalizer, device)?;
+        // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
+        let params = Params::new(config.seed, device).with_limit(saved.scalars());
+        let model =
+            Self::with_params(&config, normalizer, params).map_err(|e| mismatch(e.to_string()))?;
         model.params.load(&saved.tensors, "").map_err(mismatch)?;
         Ok(model)
     }
