@@ -120,6 +120,12 @@ impl DiffuserConfig {
                 self.clip_denoised
             ));
         }
+        if self.encoder_hidden > UnetConfig::MAX_WIDTH || self.scene_dim > UnetConfig::MAX_WIDTH {
+            return fail(format!(
+                "encoder_hidden and scene_dim must be at most {}",
+                UnetConfig::MAX_WIDTH
+            ));
+        }
         if self.unet.local_dim == 0 || self.encoder_hidden == 0 {
             return fail("local_dim (f_φ's latent) and encoder_hidden must be positive".into());
         }

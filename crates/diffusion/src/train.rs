@@ -96,10 +96,12 @@ impl TrainConfig {
     pub fn validate(&self) -> Result<()> {
         self.model.validate()?;
         self.optimizer.validate()?;
-        if self.batch_size == 0 {
-            return Err(DiffusionError::Config(
-                "batch_size must be at least 1".into(),
-            ));
+        if self.batch_size == 0 || self.batch_size > 1 << 16 {
+            return Err(DiffusionError::Config(format!(
+                "batch_size must be in 1..={}, got {}",
+                1 << 16,
+                self.batch_size
+            )));
         }
         if !(0.0..=1.0).contains(&self.ema_decay) {
             return Err(DiffusionError::Config(format!(

@@ -58,8 +58,24 @@ impl Default for ReachabilityConfig {
 }
 
 impl ReachabilityConfig {
+    /// The largest sizes accepted (bins, hidden width, layers, pairs per step): far past any
+    /// model this runs, short of an allocation that would end the process.
+    pub const MAX_SIZES: (usize, usize, usize, usize) = (10_000, 16_384, 64, 1 << 20);
+
     /// Checks the fields.
     pub fn validate(&self) -> Result<(), String> {
+        let (bins, hidden, layers, batch) = Self::MAX_SIZES;
+        if self.bins > bins
+            || self.hidden > hidden
+            || self.layers > layers
+            || self.batch_size > batch
+        {
+            return Err(format!(
+                "bins, hidden, layers and batch_size must be at most {bins}, {hidden}, {layers} \
+                 and {batch}, got {}, {}, {} and {}",
+                self.bins, self.hidden, self.layers, self.batch_size
+            ));
+        }
         if self.bins < 2
             || self.hidden == 0
             || self.layers == 0

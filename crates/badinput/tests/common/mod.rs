@@ -30,9 +30,17 @@ pub fn other_kinds() -> Vec<Vec<u8>> {
     others
 }
 
-/// Prints the tally of a suite, for docs/reliability.md.
+/// Prints the tally of a suite in one write, a line per kind (`tally | loader | kind | cases |
+/// accepted | refused`), for docs/reliability.md.
 pub fn report(loader: &str, tally: &subdiff_badinput::Tally) {
-    println!("{loader}: {} cases\n{tally}", tally.total());
+    let lines: String = tally
+        .by_kind
+        .iter()
+        .map(|(kind, (cases, accepted, refused))| {
+            format!("tally | {loader} | {kind:?} | {cases} | {accepted} | {refused}\n")
+        })
+        .collect();
+    print!("{loader}: {} cases\n{lines}", tally.total());
 }
 
 /// A small real rope dataset (3 random-policy trajectories of 6 steps) at `path`.

@@ -66,11 +66,30 @@ impl Default for UnetConfig {
 }
 
 impl UnetConfig {
+    /// The widest a channel count (or state, conditioning or kernel size) may be: far past
+    /// the paper's 128, short of an allocation that would end the process.
+    pub const MAX_WIDTH: usize = 4096;
+
     /// Checks the fields.
     pub fn validate(&self) -> Result<()> {
         let fail = |m: String| Err(DiffusionError::Config(m));
         if self.state_dim == 0 || self.dim == 0 || self.dim_mults.is_empty() || self.groups == 0 {
             return fail("state_dim, dim, dim_mults and groups must be non-zero".into());
+        }
+        let widest = self
+            .dim_mults
+            .iter()
+            .try_fold(0usize, |w, &m| self.dim.checked_mul(m).map(|c| w.max(c)));
+        let sizes = [self.state_dim, self.local_dim, self.global_dim, self.kernel];
+        if widest.is_none_or(|w| w > Self::MAX_WIDTH)
+            || sizes.iter().any(|&n| n > Self::MAX_WIDTH)
+            || self.dim_mults.len() > 8
+        {
+            return fail(format!(
+                "channels (dim × dim_mults), state_dim, local_dim, global_dim and kernel must \
+                 be at most {}, with at most 8 levels",
+                Self::MAX_WIDTH
+            ));
         }
         if self.kernel.is_multiple_of(2) {
             return fail(format!("kernel must be odd, got {}", self.kernel));
