@@ -634,6 +634,8 @@ fn output_paths_are_checked_before_the_work_and_each_cause_is_said_once() {
     ];
     let message = failure(&[&sample[..], &["--out", &inside_file]].concat());
     assert!(message.contains(&file), "{message}");
+    let message = failure(&[&sample[..], &["--chains", "0"]].concat());
+    assert!(message.contains("--chains must be at least 1"), "{message}");
     let message = failure(&[
         "train",
         "--task",
