@@ -11,7 +11,9 @@
 //! - [`cpu`]: channels-last layer kernels on slices with hand-written backward passes (GEMM,
 //!   convolution, linear, GroupNorm, Mish), for networks run as one op outside the graph;
 //! - [`conv1d`]: a 1-D convolution with correct kernel gradients for batches (candle 0.11's
-//!   CPU `conv1d` gets them wrong when the batch has more than one chain).
+//!   CPU `conv1d` gets them wrong when the batch has more than one chain);
+//! - [`conv3d`]: a 3-D convolution with any stride and zero padding, with its backward pass
+//!   (candle 0.11 has none), for encoders of voxel grids.
 //!
 //! ```
 //! use candle_core::{Device, Tensor};
@@ -38,6 +40,7 @@ mod activation;
 mod adamw;
 pub mod checkpoint;
 mod conv;
+mod conv3d;
 pub mod cpu;
 mod error;
 mod kernel;
@@ -48,6 +51,7 @@ mod params;
 pub use activation::mish;
 pub use adamw::{AdamW, AdamWConfig};
 pub use conv::conv1d;
+pub use conv3d::conv3d;
 pub use error::{NnError, Result};
 pub use norm::group_norm;
 pub use normalizer::Normalizer;

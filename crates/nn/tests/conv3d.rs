@@ -1,0 +1,108 @@
+//! `conv3d` against PyTorch's `conv3d` on fixed inputs (the reference made once by
+//! `benches/peer/conv3d_reference.py`, committed beside this test), forward and backward, and
+//! its gradients against finite differences.
+
+use std::collections::HashMap;
+
+use candle_core::{Device, Tensor, Var};
+use subdiff_nn::conv3d;
+
+const REFERENCE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/data/conv3d_reference.safetensors"
+);
+
+fn reference() -> HashMap<String, Tensor> {
+    candle_core::safetensors::load(REFERENCE, &Device::Cpu).expect("the committed reference")
+}
+
+fn max_gap(a: &Tensor, b: &Tensor) -> f32 {
+    assert_eq!(a.dims(), b.dims());
+    (a - b)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .max_all()
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap()
+}
+
+#[test]
+fn conv3d_matches_pytorch_forward_and_backward() {
+    let tensors = reference();
+    for case in ["a", "b"] {
+        let get = |name: &str| tensors[&format!("{case}.{name}")].clone();
+        let geometry = get("geometry").to_vec1::<f32>().unwrap();
+        let (stride, padding) = (geometry[0] as usize, geometry[1] as usize);
+        let x = Var::from_tensor(&get("x")).unwrap();
+        let w = Var::from_tensor(&get("weight")).unwrap();
+        let b = Var::from_tensor(&get("bias")).unwrap();
+        let y = conv3d(
+            x.as_tensor(),
+            w.as_tensor(),
+            Some(b.as_tensor()),
+            stride,
+            padding,
+        )
+        .unwrap();
+        let gap = max_gap(&y, &get("y"));
+        assert!(gap < 1e-5, "case {case}: y differs by {gap}");
+        let grads = (y * get("g"))
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
+        for (var, name) in [(&x, "dx"), (&w, "dweight"), (&b, "dbias")] {
+            let gap = max_gap(grads.get(var.as_tensor()).unwrap(), &get(name));
+            assert!(gap < 1e-4, "case {case}: {name} differs by {gap}");
+        }
+    }
+}
+
+#[test]
+fn conv3d_gradients_match_finite_differences_and_bad_shapes_are_errors() {
+    let tensors = reference();
+    let (x, w, b, g) = ["a.x", "a.weight", "a.bias", "a.g"]
+        .map(|n| tensors[n].clone())
+        .into();
+    let loss = |x: &Tensor, w: &Tensor| {
+        (conv3d(x, w, Some(&b), 2, 1).unwrap() * &g)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+    };
+    let (xv, wv) = (Var::from_tensor(&x).unwrap(), Var::from_tensor(&w).unwrap());
+    let grads = loss(xv.as_tensor(), wv.as_tensor()).backward().unwrap();
+    for (input, var, is_x) in [(&x, &xv, true), (&w, &wv, false)] {
+        let analytic = grads.get(var.as_tensor()).unwrap().flatten_all().unwrap();
+        let analytic = analytic.to_vec1::<f32>().unwrap();
+        let values = input.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        for i in (0..values.len()).step_by(values.len() / 23 + 1) {
+            let at = |delta: f32| {
+                let mut v = values.clone();
+                v[i] += delta;
+                let moved = Tensor::from_vec(v, input.shape(), &Device::Cpu).unwrap();
+                let l = if is_x {
+                    loss(&moved, &w)
+                } else {
+                    loss(&x, &moved)
+                };
+                f64::from(l.to_scalar::<f32>().unwrap())
+            };
+            let numeric = ((at(1e-2) - at(-1e-2)) / 2e-2) as f32;
+            assert!(
+                (analytic[i] - numeric).abs() < 1e-2 * numeric.abs().max(1.0),
+                "{} [{i}]: {} against {numeric}",
+                if is_x { "x" } else { "weight" },
+                analytic[i]
+            );
+        }
+    }
+    // A kernel larger than the padded input, or a channel mismatch, is an error.
+    let small = Tensor::zeros((1, 3, 1, 1, 1), candle_core::DType::F32, &Device::Cpu).unwrap();
+    assert!(conv3d(&small, &w, Some(&b), 1, 0).is_err());
+    let two = Tensor::zeros((1, 2, 5, 5, 5), candle_core::DType::F32, &Device::Cpu).unwrap();
+    assert!(conv3d(&two, &w, Some(&b), 1, 1).is_err());
+}
