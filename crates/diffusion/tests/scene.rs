@@ -1,0 +1,46 @@
+//! Farthest point sampling and ball query on point sets whose answers are known.
+
+use subdiff_diffusion::{ball_query, farthest_point_sampling};
+
+#[test]
+fn farthest_point_sampling_spreads_out_and_breaks_ties_by_index() {
+    // Eleven points on a line, 1 apart: 0, then the far end, the middle, then the first of the
+    // points 2 away from every chosen one (2 before 3, 7 and 8), then 7.
+    let line: Vec<[f32; 3]> = (0..=10).map(|i| [i as f32, 0.0, 0.0]).collect();
+    assert_eq!(farthest_point_sampling(&line, 5), [0, 10, 5, 2, 7]);
+    // The corners of a unit cube and its centre: from corner 0 the opposite corner comes next,
+    // and asking for more points than there are gives each once.
+    let mut cube: Vec<[f32; 3]> = (0..8)
+        .map(|i| [(i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32])
+        .collect();
+    cube.push([0.5; 3]);
+    let all = farthest_point_sampling(&cube, 20);
+    assert_eq!(&all[..2], [0, 7]);
+    let mut sorted = all.clone();
+    sorted.sort_unstable();
+    assert_eq!(sorted, (0..9).collect::<Vec<_>>());
+    assert_eq!(
+        *all.last().unwrap(),
+        8,
+        "the centre is nearest to everything: last"
+    );
+    assert!(farthest_point_sampling(&[], 3).is_empty());
+}
+
+#[test]
+fn ball_query_groups_neighbours_in_index_order_and_fills_short_groups() {
+    // A 3 × 3 grid, 1 apart: index 3·y + x.
+    let grid: Vec<[f32; 3]> = (0..9)
+        .map(|i| [(i % 3) as f32, (i / 3) as f32, 0.0])
+        .collect();
+    let centers = [[1.0, 1.0, 0.0], [0.0, 0.0, 0.0], [10.0, 10.0, 0.0]];
+    let groups = ball_query(&grid, &centers, 1.0, 5);
+    // The centre's four neighbours at exactly the radius, and itself.
+    assert_eq!(groups[0], [1, 3, 4, 5, 7]);
+    // A corner has itself and two neighbours; the first fills the rest.
+    assert_eq!(groups[1], [0, 1, 3, 0, 0]);
+    // Nothing within reach: the nearest point, k times.
+    assert_eq!(groups[2], [8; 5]);
+    // At most k, the first in index order.
+    assert_eq!(ball_query(&grid, &centers[..1], 1.0, 2), [vec![1, 3]]);
+}
