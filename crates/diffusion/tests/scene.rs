@@ -44,3 +44,33 @@ fn ball_query_groups_neighbours_in_index_order_and_fills_short_groups() {
     // At most k, the first in index order.
     assert_eq!(ball_query(&grid, &centers[..1], 1.0, 2), [vec![1, 3]]);
 }
+
+#[test]
+fn the_scene_volume_is_the_truncated_distance_on_a_grid_spanning_the_box() {
+    use subdiff_diffusion::SceneVolume;
+    use subdiff_sdf::{Scene, Shape};
+    // The floor under a 1 × 0.5 × 0.25 m box, 5 nodes along x: 0.25 m apart, so 3 along y
+    // and 2 along z; the distance is z, truncated at 0.2 m.
+    let floor = Scene::new(vec![Shape::Plane {
+        normal: [0.0, 0.0, 1.0],
+        offset: 0.0,
+    }])
+    .unwrap();
+    let volume = SceneVolume::new(&floor, [0.0; 3], [1.0, 0.5, 0.25], 5, 0.2).unwrap();
+    assert_eq!(volume.dims, [5, 3, 2]);
+    for (n, &v) in volume.values.iter().enumerate() {
+        let expected = if n % 2 == 0 { 0.0 } else { 1.0 };
+        assert!((v - expected).abs() < 1e-6, "node {n}: {v}");
+    }
+    // A ball of 10 cm at the centre of a 1 m cube: −1 at its centre node, 1 at the corners.
+    let ball = Scene::new(vec![Shape::Sphere {
+        center: [0.5; 3],
+        radius: 0.1,
+    }])
+    .unwrap();
+    let volume = SceneVolume::new(&ball, [0.0; 3], [1.0; 3], 11, 0.1).unwrap();
+    assert_eq!(volume.dims, [11; 3]);
+    let at = |i: usize, j: usize, k: usize| volume.values[(i * 11 + j) * 11 + k];
+    assert_eq!((at(5, 5, 5), at(0, 0, 0)), (-1.0, 1.0));
+    assert!(SceneVolume::new(&ball, [0.0; 3], [1.0; 3], 1, 0.1).is_err());
+}

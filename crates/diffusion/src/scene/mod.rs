@@ -1,6 +1,9 @@
-//! The scene encoders' geometry (Method 4.1's local feature): sampling a point cloud and
-//! grouping its neighbourhoods, as PointNet++'s set-abstraction levels do.
+//! What the scene encoders see (Method 4.1): the scene's signed distance on a voxel grid (the
+//! global 3-D CNN's input), and a point cloud sampled and grouped as PointNet++'s
+//! set-abstraction levels do (the local encoder's).
 
 mod sampling;
+mod volume;
 
 pub use sampling::{ball_query, farthest_point_sampling};
+pub use volume::SceneVolume;
