@@ -74,3 +74,65 @@ fn the_scene_volume_is_the_truncated_distance_on_a_grid_spanning_the_box() {
     assert_eq!((at(5, 5, 5), at(0, 0, 0)), (-1.0, 1.0));
     assert!(SceneVolume::new(&ball, [0.0; 3], [1.0; 3], 1, 0.1).is_err());
 }
+
+#[test]
+fn the_scene_cnn_learns_where_an_obstacle_is() {
+    use candle_core::{Device, Tensor};
+    use subdiff_diffusion::{SceneCnn, SceneCnnConfig, SceneVolume};
+    use subdiff_nn::{AdamW, AdamWConfig, Params};
+    use subdiff_sdf::{Scene, Shape};
+    // Eight scenes of one ball at x from 0.2 to 0.8 m: the encoder (its feature the
+    // prediction) learns x from the volume alone.
+    let device = Device::Cpu;
+    let xs: Vec<f64> = (0..8).map(|i| 0.2 + 0.6 * i as f64 / 7.0).collect();
+    let mut values = Vec::new();
+    for &x in &xs {
+        let ball = Scene::new(vec![Shape::Sphere {
+            center: [x, 0.5, 0.5],
+            radius: 0.15,
+        }])
+        .unwrap();
+        let volume = SceneVolume::new(&ball, [0.0; 3], [1.0; 3], 16, 0.3).unwrap();
+        assert_eq!(volume.dims, [16; 3]);
+        values.extend(volume.values);
+    }
+    let volumes = Tensor::from_vec(values, (8, 1, 16, 16, 16), &device).unwrap();
+    let targets: Vec<f32> = xs.iter().map(|x| ((x - 0.5) * 4.0) as f32).collect();
+    let targets = Tensor::from_vec(targets, (8, 1), &device).unwrap();
+    let config = SceneCnnConfig {
+        channels: vec![4, 8],
+        groups: 2,
+        feature: 1,
+    };
+    let mut params = Params::new(3, &device);
+    let cnn = SceneCnn::new(&config, &mut params, "scene").unwrap();
+    assert_eq!(cnn.forward(&volumes).unwrap().dims(), [8, 1]);
+    let adam = AdamWConfig {
+        learning_rate: 1e-2,
+        ..AdamWConfig::default()
+    };
+    let mut optimizer = AdamW::new(adam, &params).unwrap();
+    let loss = || {
+        let error = (cnn.forward(&volumes).unwrap() - &targets).unwrap();
+        error.sqr().unwrap().mean_all().unwrap()
+    };
+    let first = loss().to_scalar::<f32>().unwrap();
+    for _ in 0..150 {
+        optimizer
+            .step(&params, &loss().backward().unwrap())
+            .unwrap();
+    }
+    let last = loss().to_scalar::<f32>().unwrap();
+    assert!(last < 0.05 * first.max(0.1), "loss {first} -> {last}");
+    assert!(
+        SceneCnn::new(
+            &SceneCnnConfig {
+                groups: 3,
+                ..config
+            },
+            &mut Params::new(0, &device),
+            "bad"
+        )
+        .is_err()
+    );
+}

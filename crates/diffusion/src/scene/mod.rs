@@ -2,8 +2,10 @@
 //! global 3-D CNN's input), and a point cloud sampled and grouped as PointNet++'s
 //! set-abstraction levels do (the local encoder's).
 
+mod cnn;
 mod sampling;
 mod volume;
 
+pub use cnn::{SceneCnn, SceneCnnConfig};
 pub use sampling::{ball_query, farthest_point_sampling};
 pub use volume::SceneVolume;
