@@ -77,7 +77,10 @@ pub use process::{
     Conditioned, Denoiser, LossWeighting, Prediction, Sampler, denoising_loss, gaussian, inpaint,
     q_sample, sample,
 };
-pub use scene::{SceneCnn, SceneCnnConfig, SceneVolume, ball_query, farthest_point_sampling};
+pub use scene::{
+    CloudSpec, SceneCnn, SceneCnnConfig, SceneVolume, ball_query, farthest_point_sampling,
+    point_distances,
+};
 pub use schedule::{NoiseSchedule, ScheduleConfig};
 pub use train::{DiffusionTrainer, KIND, LrSchedule, TrainConfig, export};
 pub use unet::{TemporalUnet, UnetConfig};

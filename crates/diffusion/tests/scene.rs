@@ -136,3 +136,47 @@ fn the_scene_cnn_learns_where_an_obstacle_is() {
         .is_err()
     );
 }
+
+#[test]
+fn point_clouds_span_the_keypoints_segments_and_quadrilaterals() {
+    use subdiff_diffusion::{CloudSpec, point_distances};
+    use subdiff_sdf::{Scene, Shape};
+    // Three keypoints on the x axis, 0.1 m apart: a chain of two segments of 3 points each.
+    let chain = CloudSpec::chain(3, 3);
+    chain.validate(3).unwrap();
+    let keypoints = [0.0, 0.0, 0.0, 0.1, 0.0, 0.0, 0.2, 0.0, 0.0];
+    let xs: Vec<f32> = chain.points(&keypoints).iter().map(|p| p[0]).collect();
+    let expected = [0.0, 0.05, 0.1, 0.1, 0.15, 0.2];
+    assert!(
+        xs.iter().zip(expected).all(|(x, e)| (x - e).abs() < 1e-6),
+        "{xs:?}"
+    );
+    // A unit square's corners in order: a 3 × 3 grid on it, its centre at the middle.
+    let square = CloudSpec {
+        quads: vec![[0, 1, 2, 3]],
+        per_side: 3,
+        ..CloudSpec::default()
+    };
+    let corners = [0.0, 0.0, 0.5, 1.0, 0.0, 0.5, 1.0, 1.0, 0.5, 0.0, 1.0, 0.5];
+    let points = square.points(&corners);
+    assert_eq!(points.len(), square.len());
+    assert_eq!(points[4], [0.5, 0.5, 0.5]);
+    assert!(
+        points
+            .iter()
+            .all(|p| p[2] == 0.5 && (0.0..=1.0).contains(&p[0]))
+    );
+    // Their distances to a floor are their heights; a spec naming a missing keypoint fails.
+    let floor = Scene::new(vec![Shape::Plane {
+        normal: [0.0, 0.0, 1.0],
+        offset: 0.0,
+    }])
+    .unwrap();
+    assert!(
+        point_distances(&points, &floor)
+            .iter()
+            .all(|&d| (d - 0.5).abs() < 1e-6)
+    );
+    assert!(square.validate(3).is_err());
+    assert!(CloudSpec::default().validate(3).is_err());
+}
