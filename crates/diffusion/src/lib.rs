@@ -78,8 +78,8 @@ pub use process::{
     q_sample, sample,
 };
 pub use scene::{
-    CloudSpec, SceneCnn, SceneCnnConfig, SceneVolume, ball_query, farthest_point_sampling,
-    point_distances,
+    CloudSpec, PointNet, PointNetConfig, SceneCnn, SceneCnnConfig, SceneVolume, SetAbstraction,
+    ball_query, farthest_point_sampling, point_distances,
 };
 pub use schedule::{NoiseSchedule, ScheduleConfig};
 pub use train::{DiffusionTrainer, KIND, LrSchedule, TrainConfig, export};

@@ -2,6 +2,25 @@
 
 use subdiff_diffusion::{ball_query, farthest_point_sampling};
 
+/// Trains `params` for `steps` AdamW steps (learning rate 1e-2) on `loss`: the loss before and
+/// after.
+fn fit(
+    params: &subdiff_nn::Params,
+    steps: usize,
+    loss: impl Fn() -> candle_core::Tensor,
+) -> (f32, f32) {
+    let adam = subdiff_nn::AdamWConfig {
+        learning_rate: 1e-2,
+        ..Default::default()
+    };
+    let mut optimizer = subdiff_nn::AdamW::new(adam, params).unwrap();
+    let first = loss().to_scalar::<f32>().unwrap();
+    for _ in 0..steps {
+        optimizer.step(params, &loss().backward().unwrap()).unwrap();
+    }
+    (first, loss().to_scalar::<f32>().unwrap())
+}
+
 #[test]
 fn farthest_point_sampling_spreads_out_and_breaks_ties_by_index() {
     // Eleven points on a line, 1 apart: 0, then the far end, the middle, then the first of the
@@ -79,7 +98,7 @@ fn the_scene_volume_is_the_truncated_distance_on_a_grid_spanning_the_box() {
 fn the_scene_cnn_learns_where_an_obstacle_is() {
     use candle_core::{Device, Tensor};
     use subdiff_diffusion::{SceneCnn, SceneCnnConfig, SceneVolume};
-    use subdiff_nn::{AdamW, AdamWConfig, Params};
+    use subdiff_nn::Params;
     use subdiff_sdf::{Scene, Shape};
     // Eight scenes of one ball at x from 0.2 to 0.8 m: the encoder (its feature the
     // prediction) learns x from the volume alone.
@@ -107,22 +126,10 @@ fn the_scene_cnn_learns_where_an_obstacle_is() {
     let mut params = Params::new(3, &device);
     let cnn = SceneCnn::new(&config, &mut params, "scene").unwrap();
     assert_eq!(cnn.forward(&volumes).unwrap().dims(), [8, 1]);
-    let adam = AdamWConfig {
-        learning_rate: 1e-2,
-        ..AdamWConfig::default()
-    };
-    let mut optimizer = AdamW::new(adam, &params).unwrap();
-    let loss = || {
+    let (first, last) = fit(&params, 150, || {
         let error = (cnn.forward(&volumes).unwrap() - &targets).unwrap();
         error.sqr().unwrap().mean_all().unwrap()
-    };
-    let first = loss().to_scalar::<f32>().unwrap();
-    for _ in 0..150 {
-        optimizer
-            .step(&params, &loss().backward().unwrap())
-            .unwrap();
-    }
-    let last = loss().to_scalar::<f32>().unwrap();
+    });
     assert!(last < 0.05 * first.max(0.1), "loss {first} -> {last}");
     assert!(
         SceneCnn::new(
@@ -179,4 +186,75 @@ fn point_clouds_span_the_keypoints_segments_and_quadrilaterals() {
     );
     assert!(square.validate(3).is_err());
     assert!(CloudSpec::default().validate(3).is_err());
+}
+
+#[test]
+fn pointnet_learns_a_clouds_clearance_from_its_points_distances() {
+    use candle_core::{Device, Tensor};
+    use subdiff_diffusion::{CloudSpec, PointNet, PointNetConfig, SetAbstraction, point_distances};
+    use subdiff_nn::Params;
+    use subdiff_sdf::{Scene, Shape};
+    // Sixteen five-keypoint chains placed about a ball; the target is the chain's clearance
+    // (its smallest distance to the ball), which the max-pooled levels can read off the
+    // points' distances.
+    let device = Device::Cpu;
+    let ball = Scene::new(vec![Shape::Sphere {
+        center: [0.0; 3],
+        radius: 0.1,
+    }])
+    .unwrap();
+    let spec = CloudSpec::chain(5, 5);
+    let mut clouds = Vec::new();
+    let (mut features, mut targets) = (Vec::new(), Vec::new());
+    for i in 0..16 {
+        let t = i as f32;
+        let start = [
+            0.3 * (1.7 * t).sin(),
+            0.3 * (1.1 * t).cos(),
+            0.2 * (0.7 * t).sin(),
+        ];
+        let keypoints: Vec<f32> = (0..5)
+            .flat_map(|k| {
+                let k = k as f32;
+                [
+                    start[0] + 0.05 * k,
+                    start[1] - 0.03 * k * (t * 0.3).cos(),
+                    start[2],
+                ]
+            })
+            .collect();
+        let points = spec.points(&keypoints);
+        let distances = point_distances(&points, &ball);
+        targets.push(distances.iter().copied().fold(f32::INFINITY, f32::min) * 4.0);
+        features.extend(distances.iter().map(|d| d * 4.0));
+        clouds.push(points);
+    }
+    let n = spec.len();
+    let features = Tensor::from_vec(features, (16, n, 1), &device).unwrap();
+    let targets = Tensor::from_vec(targets, (16, 1), &device).unwrap();
+    let config = PointNetConfig {
+        levels: vec![SetAbstraction {
+            centers: 8,
+            radius: 0.1,
+            neighbours: 4,
+            widths: vec![8, 16],
+        }],
+        global: vec![16, 1],
+    };
+    let mut params = Params::new(5, &device);
+    let net = PointNet::new(&config, 1, &mut params, "local").unwrap();
+    let out = net.forward(&clouds, &features).unwrap();
+    assert_eq!(out.dims(), [16, 1]);
+    // The same clouds give the same bits.
+    let again = net.forward(&clouds, &features).unwrap();
+    assert_eq!(
+        out.to_vec2::<f32>().unwrap(),
+        again.to_vec2::<f32>().unwrap()
+    );
+    let (first, last) = fit(&params, 200, || {
+        let error = (net.forward(&clouds, &features).unwrap() - &targets).unwrap();
+        error.sqr().unwrap().mean_all().unwrap()
+    });
+    assert!(last < 0.1 * first, "loss {first} -> {last}");
+    assert!(net.forward(&clouds[..3], &features).is_err());
 }

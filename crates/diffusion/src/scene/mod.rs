@@ -4,10 +4,12 @@
 
 mod cloud;
 mod cnn;
+mod pointnet;
 mod sampling;
 mod volume;
 
 pub use cloud::{CloudSpec, point_distances};
 pub use cnn::{SceneCnn, SceneCnnConfig};
+pub use pointnet::{PointNet, PointNetConfig, SetAbstraction};
 pub use sampling::{ball_query, farthest_point_sampling};
 pub use volume::SceneVolume;
