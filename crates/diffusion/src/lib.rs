@@ -11,7 +11,12 @@
 //! - [`SubgoalDiffuser`]: the U-Net with the level encoder f_φ, the normaliser and the
 //!   schedule; [`SubgoalDiffuser::sample_level`] refines one level from a [`LevelQuery`];
 //! - [`DiffusionTrainer`]: the hierarchy's training samples ([`level_batch`]), AdamW, an EMA
-//!   of the weights, versioned checkpoints and exact resumption.
+//!   of the weights, versioned checkpoints and exact resumption;
+//! - the scene encoders' parts (Method 4.1; not yet wired into the diffuser): the global
+//!   encoder [`SceneCnn`] over a [`SceneVolume`] (the truncated SDF on a voxel grid), and the
+//!   local [`PointNet`] over the object's point cloud built from its keypoints ([`CloudSpec`])
+//!   with each point's distance to the scene, grouped by [`farthest_point_sampling`] and
+//!   [`ball_query`].
 //!
 //! ```
 //! use candle_core::Device;
