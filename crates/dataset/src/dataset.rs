@@ -22,7 +22,7 @@ pub struct Trajectory {
     pub gripper: Vec<f64>,
     /// Gripper displacements, `[T, 3]`, metres; action t takes state t to t+1.
     pub actions: Vec<f64>,
-    /// The episode's obstacles (no planes).
+    /// The episode's scene: every solid, planes included (`Simulator::scene`).
     pub obstacles: Vec<Shape>,
 }
 

@@ -7,11 +7,11 @@
 //! | `keypoints` | f32 | `[N, T+1, K, 3]` | object keypoints of states 0…T, metres |
 //! | `gripper` | f32 | `[N, T+1, 3]` | gripper positions of states 0…T, metres |
 //! | `actions` | f32 | `[N, T, 3]` | gripper displacements, metres; action t takes state t to t+1 |
-//! | `obstacles` | f32 | `[N, B, 11]` | per obstacle: kind, position (3), quaternion (4), sizes (3); zero rows beyond `obstacle_count` (see [`obstacle`]) |
-//! | `obstacle_count` | i64 | `[N]` | obstacles in each trajectory |
+//! | `obstacles` | f32 | `[N, B, 11]` | per solid of the scene (planes included): kind, position (3), quaternion (4), sizes (3); zero rows beyond `obstacle_count` (see [`obstacle`]) |
+//! | `obstacle_count` | i64 | `[N]` | solids in each trajectory's scene |
 //! | `trajectory_id` | i64 | `[N]` | index in the whole collection run, ascending |
 //!
-//! The header metadata holds `format` (`subdiff-dataset`), `format_version` (1), `task`,
+//! The header metadata holds `format` (`subdiff-dataset`), `format_version` (2), `task`,
 //! `timestep`, `substeps`, `seed`, `keypoint_names` (comma-separated, K of them) and, when
 //! recorded, `model` (the simulation model's fingerprint). Python
 //! reads it with `safetensors.numpy.load_file` and `safe_open(...).metadata()`.

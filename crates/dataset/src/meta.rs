@@ -4,8 +4,9 @@ use std::collections::HashMap;
 
 /// The `format` value of every dataset file.
 pub const FORMAT: &str = "subdiff-dataset";
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this build writes and reads: 2 since the scenes' planes are rows of
+/// `obstacles` (version 1 left them out, so its scenes are not the simulator's).
+pub const FORMAT_VERSION: u32 = 2;
 
 /// How a dataset was collected.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,7 +65,8 @@ impl DatasetMeta {
         let version = get("format_version")?;
         if version != &FORMAT_VERSION.to_string() {
             return Err(format!(
-                "format version {version}; this build reads version {FORMAT_VERSION}"
+                "format version {version}; this build reads version {FORMAT_VERSION} (version 1 \
+                 left the scenes' planes out: collect the dataset again)"
             ));
         }
         let whole = |key: &str| -> Result<u64, String> {

@@ -1,20 +1,30 @@
-//! One row of the `obstacles` tensor: an obstacle as 11 numbers.
+//! One row of the `obstacles` tensor: a solid of the episode's scene as 11 numbers. Planes
+//! (the floor, a table top) are rows too, so that a trajectory's scene is the whole scene the
+//! simulator had (`Simulator::scene`), the same one the planner sees.
 //!
 //! | column | meaning |
 //! |---|---|
-//! | 0 | kind: 0 none (padding), 1 box, 2 sphere, 3 capsule, 4 cylinder |
-//! | 1–3 | position, metres |
-//! | 4–7 | orientation quaternion (w, x, y, z) |
-//! | 8–10 | sizes, metres: box half extents (x, y, z); sphere (radius, 0, 0); capsule (radius, half-length, 0); cylinder (radius, half-height, 0) |
+//! | 0 | kind: 0 none (padding), 1 box, 2 sphere, 3 capsule, 4 cylinder, 5 plane |
+//! | 1–3 | position, metres (a plane: its normal) |
+//! | 4–7 | orientation quaternion (w, x, y, z) (a plane: 0) |
+//! | 8–10 | sizes, metres: box half extents (x, y, z); sphere (radius, 0, 0); capsule (radius, half-length, 0); cylinder (radius, half-height, 0); plane (offset along the normal, 0, 0) |
 
 use subdiff_sdf::{Pose, Shape};
 
 /// Numbers per obstacle row.
 pub const OBSTACLE_COLUMNS: usize = 11;
 
-/// Encodes a shape as a row; planes (unbounded) are not obstacles.
+/// Encodes a shape as a row.
 pub fn encode(shape: &Shape) -> Result<[f32; OBSTACLE_COLUMNS], String> {
     let (kind, pose, sizes) = match shape {
+        Shape::Plane { normal, offset } => (
+            5.0,
+            Pose {
+                position: *normal,
+                orientation: [0.0; 4],
+            },
+            [*offset, 0.0, 0.0],
+        ),
         Shape::Box { pose, half_extents } => (1.0, *pose, *half_extents),
         Shape::Sphere { center, radius } => (2.0, Pose::at(*center), [*radius, 0.0, 0.0]),
         Shape::Capsule {
@@ -27,7 +37,6 @@ pub fn encode(shape: &Shape) -> Result<[f32; OBSTACLE_COLUMNS], String> {
             radius,
             half_height,
         } => (4.0, *pose, [*radius, *half_height, 0.0]),
-        Shape::Plane { .. } => return Err("a plane is not an obstacle (it is unbounded)".into()),
     };
     let mut row = [0.0; OBSTACLE_COLUMNS];
     row[0] = kind;
@@ -70,6 +79,10 @@ pub fn decode(row: &[f32]) -> Result<Option<Shape>, String> {
             pose,
             radius: v[8],
             half_height: v[9],
+        },
+        5.0 => Shape::Plane {
+            normal: pose.position,
+            offset: v[8],
         },
         kind => return Err(format!("unknown obstacle kind {kind}")),
     };

@@ -61,8 +61,8 @@ impl Task for NotebookTask {
     }
 
     fn max_obstacles(&self) -> usize {
-        // The table and the three obstacles.
-        1 + OBSTACLES.len()
+        // The floor, the table and the three obstacles.
+        2 + OBSTACLES.len()
     }
 
     /// Every pair of one cover's five keypoints (each cover is rigid).

@@ -113,12 +113,8 @@ pub fn collect_trajectory(
         keypoints,
         gripper,
         actions,
-        obstacles: scene
-            .shapes()
-            .iter()
-            .filter(|s| s.kind() != "plane")
-            .cloned()
-            .collect(),
+        // The whole scene, planes included: what the planner sees in the same episode.
+        obstacles: scene.shapes().to_vec(),
     })
 }
 

@@ -56,6 +56,11 @@ impl Task for RopeTask {
             .collect()
     }
 
+    fn max_obstacles(&self) -> usize {
+        // The table top.
+        1
+    }
+
     fn workspace(&self) -> Aabb {
         Aabb {
             min: [-0.45, -0.45, HEIGHT],

@@ -93,10 +93,9 @@ pub trait Task: Send + Sync {
     /// The episode limit in control steps (the paper: 200 for the rope, 350 for the notebook).
     fn episode_limit(&self) -> usize;
 
-    /// The most obstacles an episode's scene holds (rows of the dataset's `obstacles`).
-    fn max_obstacles(&self) -> usize {
-        0
-    }
+    /// The most solids an episode's scene holds, planes included (rows of the dataset's
+    /// `obstacles`).
+    fn max_obstacles(&self) -> usize;
 
     /// Pairs of keypoints (indices) whose distance the object's own geometry fixes: for a
     /// subgoal, how far these distances are from the model's is how unlike the object it is

@@ -83,7 +83,7 @@ fn bad_files_are_refused_with_the_file_and_the_problem() {
         header.insert("format_version".into(), "9".into());
     });
     assert!(
-        err.ends_with("format version 9; this build reads version 1"),
+        err.contains("format version 9; this build reads version 2"),
         "{err}"
     );
 

@@ -53,13 +53,16 @@ fn pushing_a_malformed_trajectory_names_the_problem() {
             .to_string()
             .contains("2 obstacles, at most 1")
     );
-    let mut plane = trajectory(9);
-    plane.obstacles = vec![Shape::Plane {
-        normal: [0.0, 0.0, 1.0],
-        offset: 0.0,
-    }];
-    assert!(data.push(&plane).unwrap_err().to_string().contains("plane"));
     assert!(data.is_empty());
+    // A plane is a row of the scene like any solid, and comes back as it went in.
+    let mut plane = trajectory(9);
+    let floor = Shape::Plane {
+        normal: [0.0, 0.0, 1.0],
+        offset: -0.25,
+    };
+    plane.obstacles = vec![floor.clone()];
+    data.push(&plane).unwrap();
+    assert_eq!(data.scene(0).shapes(), [floor]);
 }
 
 #[test]

@@ -121,3 +121,37 @@ fn coverage_is_zero_for_a_state_in_the_dataset() {
     let c = coverage(&dataset, &[inside, far]);
     assert!(c[0] < 1e-9 && c[1] > 100.0, "{c:?}");
 }
+
+#[test]
+fn a_trajectorys_scene_is_the_simulators_planes_included() {
+    use subdiff_dynamics::Simulator;
+    use subdiff_sdf::SignedDistance;
+    let dir = tempfile::tempdir().unwrap();
+    let rope = RopeTask::new().unwrap();
+    // The rope's scene is its table top alone, in every episode: the dataset keeps it.
+    let simulator = Simulator::new(rope.model()).unwrap().scene().unwrap();
+    let path = dir.path().join("rope.safetensors");
+    let dataset = collect(&rope, &config(), &plan((0, 1)), &path, &|_| {}).unwrap();
+    let read = Dataset::read(&path).unwrap();
+    for i in 0..dataset.len() {
+        let scene = read.scene(i);
+        assert_eq!(scene.shapes().len(), rope.max_obstacles());
+        for point in [[0.1, 0.2, 0.05], [-0.3, 0.0, 0.4], [0.0, 0.0, -0.1]] {
+            let (ours, theirs) = (scene.distance(point), simulator.distance(point));
+            assert!(
+                (ours - theirs).abs() < 1e-6,
+                "{point:?}: {ours} vs {theirs}"
+            );
+        }
+    }
+    // The notebook's: the floor, the table and the three obstacles, each a row.
+    let notebook = subdiff_tasks::NotebookTask::new().unwrap();
+    let trajectory = collect_trajectory(&notebook, &config(), 5, 0).unwrap();
+    assert_eq!(trajectory.obstacles.len(), notebook.max_obstacles());
+    let kinds: Vec<&str> = trajectory.obstacles.iter().map(|s| s.kind()).collect();
+    assert_eq!(
+        kinds.iter().filter(|&&k| k == "plane").count(),
+        1,
+        "{kinds:?}"
+    );
+}

@@ -70,7 +70,9 @@ fn each_seed_places_the_obstacles_clear_of_the_notebook_and_the_table() {
             assert!(scene.distance(p) > 0.0, "{p:?} in {scene:?}");
         }
     }
-    assert_eq!(task.max_obstacles(), 4);
+    // The floor, the table and the three obstacles: every solid of the scene.
+    assert_eq!(task.max_obstacles(), 5);
+    assert_eq!(first.shapes().len(), task.max_obstacles());
 }
 
 #[test]
