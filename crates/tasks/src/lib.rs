@@ -49,4 +49,4 @@ pub use rope::{ROPE_LENGTH, RopeTask};
 pub use runner::{EpisodeRecord, StepRecord, run_episode, run_episode_with_progress};
 pub use script::{MAX_START_STEPS, REACH_MARGIN, Script};
 pub use task::{Aabb, Check, Episode, Outcome, Task, assets_dir, task_by_name};
-pub use testset::{TestPair, TestSet};
+pub use testset::{ObstaclePose, TestPair, TestSet};

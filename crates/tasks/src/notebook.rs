@@ -238,6 +238,7 @@ impl Task for NotebookTask {
                     start,
                     goal_script,
                     goal: sim.observe().stacked_keypoints(),
+                    obstacles: Vec::new(),
                 })
             })
             .collect()

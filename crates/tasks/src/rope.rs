@@ -95,6 +95,7 @@ impl Task for RopeTask {
                     start,
                     goal_script,
                     goal: sim.observe().stacked_keypoints(),
+                    obstacles: Vec::new(),
                 })
             })
             .collect()
@@ -165,6 +166,7 @@ fn validation_pair(task: &RopeTask, i: usize) -> Result<TestPair> {
             start,
             goal_script,
             goal,
+            obstacles: Vec::new(),
         });
     }
 }

@@ -167,10 +167,12 @@ pub trait Task: Send + Sync {
             .join(format!("{}-validation.toml", self.name()))
     }
 
-    /// The episode of a test pair: its start script played from the initial state, then its
-    /// goal script from there to record the goal path.
+    /// The episode of a test pair: its obstacles placed (if it fixes them), its start script
+    /// played from the initial state, then its goal script from there to record the goal
+    /// path.
     fn episode(&self, pair: &TestPair) -> Result<Episode> {
         let mut sim = self.start(pair.seed)?;
+        pair.place_obstacles(&mut sim)?;
         pair.start.play(&pair.name, &mut sim, MAX_START_STEPS)?;
         let (start, scene) = (sim.state(), sim.scene()?);
         let mut goal_path = vec![sim.observe().stacked_keypoints()];

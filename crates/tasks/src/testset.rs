@@ -28,13 +28,58 @@ pub struct TestPair {
     pub goal_script: Script,
     /// The goal keypoints, K × 3 values, metres.
     pub goal: Vec<f64>,
+    /// Where the episode's mocap obstacles stand, if the pair fixes them (else the task
+    /// places them from the seed); an empty list is not written, so sets made before the
+    /// field existed read and write the same.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<ObstaclePose>,
+}
+
+/// A mocap obstacle's pose, fixed by a test pair.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstaclePose {
+    /// The mocap body's name in the task's model.
+    pub body: String,
+    /// Its position, metres.
+    pub position: [f64; 3],
+    /// Its orientation, a quaternion (w, x, y, z), normalised when placed.
+    pub orientation: [f64; 4],
 }
 
 impl TestPair {
-    /// Checks both scripts (see [`TestSet::read`]); `initial` is the gripper's position in the
-    /// model's initial state, where the start script begins.
-    fn check_scripts(&self, task: &dyn Task, initial: [f64; 3]) -> Result<(), String> {
+    /// Places the pair's obstacles (if it fixes them) in `sim`.
+    pub fn place_obstacles(&self, sim: &mut Simulator) -> Result<()> {
+        for obstacle in &self.obstacles {
+            sim.set_mocap_pose(&obstacle.body, obstacle.position, obstacle.orientation)?;
+        }
+        Ok(())
+    }
+
+    /// Checks the obstacles (placed in the scratch simulator `scratch`: bodies that exist and
+    /// poses within the task's reach) and both scripts (see [`TestSet::read`]); `initial` is
+    /// the gripper's position in the model's initial state, where the start script begins.
+    fn check(
+        &self,
+        task: &dyn Task,
+        scratch: &mut Simulator,
+        initial: [f64; 3],
+    ) -> Result<(), String> {
         let reach = task.script_reach();
+        for obstacle in &self.obstacles {
+            let inside = (0..3).all(|c| {
+                reach.min[c] <= obstacle.position[c] && obstacle.position[c] <= reach.max[c]
+            });
+            if !inside {
+                return Err(format!(
+                    "obstacle `{}` at {:?} is outside the task's reach",
+                    obstacle.body, obstacle.position
+                ));
+            }
+            scratch
+                .set_mocap_pose(&obstacle.body, obstacle.position, obstacle.orientation)
+                .map_err(|e| format!("obstacle `{}`: {e}", obstacle.body))?;
+        }
         let max_delta = task.model().control().max_delta;
         let scripts = [
             ("start", &self.start, initial, MAX_START_STEPS),
@@ -92,7 +137,8 @@ impl TestSet {
             return Err(problem("no pairs".into()));
         }
         let state_len = task.model().num_keypoints() * 3;
-        let initial = Simulator::new(task.model())?.observe().gripper;
+        let mut scratch = Simulator::new(task.model())?;
+        let initial = scratch.observe().gripper;
         for pair in &set.pairs {
             if pair.goal.len() != state_len || !pair.goal.iter().all(|x| x.is_finite()) {
                 return Err(problem(format!(
@@ -100,7 +146,7 @@ impl TestSet {
                     pair.name
                 )));
             }
-            pair.check_scripts(task, initial)
+            pair.check(task, &mut scratch, initial)
                 .map_err(|p| problem(format!("pair `{}`: {p}", pair.name)))?;
         }
         Ok(set)

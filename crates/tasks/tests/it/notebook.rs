@@ -119,3 +119,46 @@ fn collection_starts_lie_at_rest_on_the_table_or_the_floor_open_and_closed() {
         "{on_table} on the table, {on_floor} on the floor, {open} open, {closed} closed"
     );
 }
+
+#[test]
+fn a_pair_may_fix_its_obstacles_and_pairs_without_them_are_unchanged() {
+    use subdiff_sdf::SignedDistance;
+    use subdiff_tasks::ObstaclePose;
+    let task = NotebookTask::new().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("set.toml");
+    // The frozen set, read and written again: the same bytes (no `obstacles` appears).
+    let frozen = std::fs::read_to_string(task.test_set_path()).unwrap();
+    let mut set = TestSet::read(task.test_set_path(), &task).unwrap();
+    set.write(&path).unwrap();
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), frozen);
+
+    // An obstacle fixed by the pair stands where it says in the episode's scene.
+    let spot = [0.0, 0.3, 0.12];
+    set.pairs[0].obstacles = vec![ObstaclePose {
+        body: "obstacle0".into(),
+        position: spot,
+        orientation: [1.0, 0.0, 0.0, 0.0],
+    }];
+    set.write(&path).unwrap();
+    let read = TestSet::read(&path, &task).unwrap();
+    assert_eq!(read.pairs[0].obstacles, set.pairs[0].obstacles);
+    let episode = task.episode(&read.pairs[0]).unwrap();
+    assert!(
+        episode.scene.distance(spot) < 0.0,
+        "no obstacle at {spot:?}"
+    );
+
+    // An unknown body, the gripper, or a pose out of reach is refused when read.
+    for (body, position, problem) in [
+        ("obstacle9", spot, "no body named `obstacle9`"),
+        ("gripper", spot, "the gripper moves by controls"),
+        ("obstacle0", [40.0, 0.0, 0.0], "outside the task's reach"),
+    ] {
+        set.pairs[0].obstacles[0].body = body.into();
+        set.pairs[0].obstacles[0].position = position;
+        set.write(&path).unwrap();
+        let err = TestSet::read(&path, &task).unwrap_err().to_string();
+        assert!(err.contains(problem) && err.contains("set.toml"), "{err}");
+    }
+}
