@@ -235,30 +235,24 @@ pub(super) fn sinusoidal(steps: &[f32], dim: usize) -> Vec<f32> {
 
 /// `[n, C, L]` ↦ `[n · L, C]`.
 fn channels_last(x: &[f32], channels: usize, length: usize) -> Vec<f32> {
-    let mut out = vec![0f32; x.len()];
-    for (x, out) in x
-        .chunks_exact(channels * length)
-        .zip(out.chunks_exact_mut(channels * length))
-    {
-        for c in 0..channels {
-            for t in 0..length {
-                out[t * channels + c] = x[c * length + t];
-            }
-        }
-    }
-    out
+    transpose_each(x, channels, length)
 }
 
 /// `[n · L, C]` ↦ `[n, C, L]`.
 fn channels_first(x: &[f32], channels: usize, length: usize) -> Vec<f32> {
+    transpose_each(x, length, channels)
+}
+
+/// Each `[rows, cols]` block of `x` transposed to `[cols, rows]`.
+fn transpose_each(x: &[f32], rows: usize, cols: usize) -> Vec<f32> {
     let mut out = vec![0f32; x.len()];
     for (x, out) in x
-        .chunks_exact(channels * length)
-        .zip(out.chunks_exact_mut(channels * length))
+        .chunks_exact(rows * cols)
+        .zip(out.chunks_exact_mut(rows * cols))
     {
-        for t in 0..length {
-            for c in 0..channels {
-                out[c * length + t] = x[t * channels + c];
+        for r in 0..rows {
+            for c in 0..cols {
+                out[c * rows + r] = x[r * cols + c];
             }
         }
     }
