@@ -8,6 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use subdiff_dataset::Dataset;
 use subdiff_tasks::{CollectPlan, RandomPolicyConfig, TestSet, collect, coverage, task_by_name};
 
+use crate::report;
 use crate::runs::runs;
 
 /// Options of `subdiff collect`.
@@ -73,14 +74,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
             task.name()
         )),
     });
-    anyhow::ensure!(
-        !out.is_dir(),
-        "{}: a folder; --out takes the dataset's file path",
-        out.display()
-    );
-    if let Some(dir) = out.parent() {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
+    report::prepare_output_file(&out, "dataset")?;
     let config = RandomPolicyConfig {
         horizon: args.steps,
         ..RandomPolicyConfig::default()

@@ -84,14 +84,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
     let run = args.run.clone().unwrap_or_else(|| default_run(task.name()));
     // The output's folder is checked before the sampling, not after it.
     let out = args.out.clone().unwrap_or_else(|| run.join("quality.json"));
-    anyhow::ensure!(
-        !out.is_dir(),
-        "{}: a folder; --out takes the report's file path",
-        out.display()
-    );
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
+    report::prepare_output_file(&out, "report")?;
     let device = Device::Cpu;
     origin::check_models(&run, &["diffuser", "reachability"], task.as_ref())?;
     let mut model = SubgoalDiffuser::load(&run.join("diffuser"), &device)?;
