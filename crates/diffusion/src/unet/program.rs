@@ -288,15 +288,34 @@ fn split(x: &[f32], left: usize, right: usize) -> (Vec<f32>, Vec<f32>) {
 /// positions.
 fn resample(x: &[f32], channels: usize, from: usize, to: usize) -> Vec<f32> {
     let r = interpolation_matrix(&even_positions(from), &even_positions(to));
-    let samples = x.len() / (from * channels).max(1);
-    let mut out = vec![0f32; samples * to * channels];
+    mix_rows(x, channels, from, to, |o, i| r[o * from + i])
+}
+
+/// The adjoint of [`resample`] from `from` to `to`: `dy` `[n · to, channels]` ↦
+/// `[n · from, channels]`.
+fn resample_backward(dy: &[f32], channels: usize, from: usize, to: usize) -> Vec<f32> {
+    let r = interpolation_matrix(&even_positions(from), &even_positions(to));
+    mix_rows(dy, channels, to, from, |i, o| r[o * from + i])
+}
+
+/// Per sample, output row o = Σ_i weight(o, i) · input row i, for `x` `[n · inputs,
+/// channels]` ↦ `[n · outputs, channels]` (inputs added in order; zero weights skipped).
+fn mix_rows(
+    x: &[f32],
+    channels: usize,
+    inputs: usize,
+    outputs: usize,
+    weight: impl Fn(usize, usize) -> f32,
+) -> Vec<f32> {
+    let samples = x.len() / (inputs * channels).max(1);
+    let mut out = vec![0f32; samples * outputs * channels];
     for (x, out) in x
-        .chunks_exact(from * channels)
-        .zip(out.chunks_exact_mut(to * channels))
+        .chunks_exact(inputs * channels)
+        .zip(out.chunks_exact_mut(outputs * channels))
     {
         for (o, out) in out.chunks_exact_mut(channels).enumerate() {
             for (i, x) in x.chunks_exact(channels).enumerate() {
-                let w = r[o * from + i];
+                let w = weight(o, i);
                 if w != 0.0 {
                     for (out, &x) in out.iter_mut().zip(x) {
                         *out += w * x;
@@ -306,28 +325,4 @@ fn resample(x: &[f32], channels: usize, from: usize, to: usize) -> Vec<f32> {
         }
     }
     out
-}
-
-/// The adjoint of [`resample`] from `from` to `to`: `dy` `[n · to, channels]` ↦
-/// `[n · from, channels]`.
-fn resample_backward(dy: &[f32], channels: usize, from: usize, to: usize) -> Vec<f32> {
-    let r = interpolation_matrix(&even_positions(from), &even_positions(to));
-    let samples = dy.len() / (to * channels).max(1);
-    let mut dx = vec![0f32; samples * from * channels];
-    for (dy, dx) in dy
-        .chunks_exact(to * channels)
-        .zip(dx.chunks_exact_mut(from * channels))
-    {
-        for (o, dy) in dy.chunks_exact(channels).enumerate() {
-            for (i, dx) in dx.chunks_exact_mut(channels).enumerate() {
-                let w = r[o * from + i];
-                if w != 0.0 {
-                    for (dx, &dy) in dx.iter_mut().zip(dy) {
-                        *dx += w * dy;
-                    }
-                }
-            }
-        }
-    }
-    dx
 }
