@@ -167,7 +167,7 @@ impl PointNet {
             )));
         }
         let device = features.device().clone();
-        let mut points: Vec<Vec<[f32; 3]>> = clouds.to_vec();
+        let mut points = std::borrow::Cow::Borrowed(clouds);
         let mut feats = features.clone();
         for (level, mlp) in self.config.levels.iter().zip(&self.levels) {
             let (centers, groups) = group(&points, level);
@@ -179,7 +179,7 @@ impl PointNet {
             let out = mlp.forward(&inputs.flatten_to(2)?)?;
             let width = out.dim(1)?;
             feats = out.reshape((batch, m, k, width))?.max(2)?;
-            points = centers;
+            points = std::borrow::Cow::Owned(centers);
         }
         let m = points[0].len();
         let xyz: Vec<f32> = points.iter().flatten().flatten().copied().collect();
