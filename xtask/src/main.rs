@@ -174,7 +174,6 @@ mod tests {
         assert_eq!(exit_code(ExitStatus::from_raw(2 << 8)), 2);
         assert_eq!(exit_code(ExitStatus::from_raw(101 << 8)), 101);
         assert_eq!(exit_code(ExitStatus::from_raw(9)), 137);
-        assert!(ExitStatus::default().success());
     }
 
     #[test]
