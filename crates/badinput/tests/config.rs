@@ -51,7 +51,7 @@ fn bad_training_configs_are_refused_by_name_and_never_panic() {
             // The sizes the command line fills in from the dataset.
             let mut c = c.clone();
             c.model.unet.state_dim = 30;
-            c.model.unet.global_dim = 60 + c.model.scene_dim;
+            c.model.unet.global_dim = 60 + c.model.scene.feature();
             c.validate().map_err(|e| e.to_string())
         })
     };

@@ -15,7 +15,12 @@ pub struct TestSetArgs {
     /// rules, for choosing settings.
     #[arg(long)]
     validation: bool,
-    /// Where to write (default: assets/testsets/<task>.toml, or <task>-validation.toml).
+    /// The pairs whose obstacles stand in the way (assets/testsets/<task>-obstacles.toml; with
+    /// --validation, <task>-obstacles-validation.toml).
+    #[arg(long)]
+    obstacles: bool,
+    /// Where to write (default: assets/testsets/<task>.toml, or the file the flags above
+    /// name).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Replace an existing file. Test sets are frozen once a method has run on them: a new
@@ -27,23 +32,24 @@ pub struct TestSetArgs {
 /// Generates and writes the test set, printing each pair's start-to-goal distance.
 pub fn run(args: &TestSetArgs) -> Result<()> {
     let task = task_by_name(&args.task)?;
-    let path = args.out.clone().unwrap_or_else(|| {
-        if args.validation {
-            task.validation_set_path()
-        } else {
-            task.test_set_path()
-        }
-    });
+    let path = args
+        .out
+        .clone()
+        .unwrap_or_else(|| match (args.obstacles, args.validation) {
+            (true, validation) => task.obstacle_set_path(validation),
+            (false, true) => task.validation_set_path(),
+            (false, false) => task.test_set_path(),
+        });
     anyhow::ensure!(
         args.force || !path.exists(),
         "{} exists: test sets are frozen once a method has run on them; write a new set with \
          --out, or replace this one with --force",
         path.display()
     );
-    let pairs = if args.validation {
-        task.generate_validation_pairs()?
-    } else {
-        task.generate_pairs()?
+    let pairs = match (args.obstacles, args.validation) {
+        (true, validation) => task.generate_obstacle_pairs(validation)?,
+        (false, true) => task.generate_validation_pairs()?,
+        (false, false) => task.generate_pairs()?,
     };
     for pair in &pairs {
         let episode = task.episode(pair)?;

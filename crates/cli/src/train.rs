@@ -10,9 +10,12 @@ use candle_core::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Deserialize;
 use subdiff_dataset::Dataset;
-use subdiff_diffusion::{DiffusionTrainer, TrainConfig as DiffusionTrainConfig};
+use subdiff_diffusion::{
+    CloudSpec, DiffusionTrainer, GlobalScene, LocalScene, SceneConfig,
+    TrainConfig as DiffusionTrainConfig, VolumeSpec,
+};
 use subdiff_reachability::{ReachabilityConfig, Trainer, evaluate, split};
-use subdiff_tasks::task_by_name;
+use subdiff_tasks::{Task, task_by_name};
 
 use crate::collect::default_dataset;
 use crate::runs::runs;
@@ -34,6 +37,56 @@ pub struct TrainArgs {
     /// The run folder (default: runs/train/<task>); a run there resumes.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// The scene features the diffuser is conditioned on (default: the config's, which is
+    /// none): `global` (a 3-D CNN over the scene's SDF on a grid over the task's workspace),
+    /// `local` (PointNet++ over the object's point cloud with each point's distance), or
+    /// `both`. An encoder the config sets keeps its settings; one it leaves out gets the
+    /// task's.
+    #[arg(long, value_enum)]
+    scene: Option<SceneChoice>,
+}
+
+/// Which scene encoders the diffuser has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum SceneChoice {
+    /// None: the plain diffuser.
+    None,
+    /// The global feature alone.
+    Global,
+    /// The local feature alone.
+    Local,
+    /// Both.
+    Both,
+}
+
+impl SceneChoice {
+    /// Sets `config`'s encoders to this choice, an added one with `task`'s grid (its workspace)
+    /// and point cloud (its surface).
+    fn apply(self, config: &mut SceneConfig, task: &dyn Task) {
+        let (global, local) = match self {
+            Self::None => (false, false),
+            Self::Global => (true, false),
+            Self::Local => (false, true),
+            Self::Both => (true, true),
+        };
+        let workspace = task.workspace();
+        let surface = task.surface();
+        config.global = global.then(|| {
+            config.global.take().unwrap_or_else(|| GlobalScene {
+                volume: VolumeSpec::over(workspace.min, workspace.max),
+                cnn: Default::default(),
+            })
+        });
+        config.local = local.then(|| {
+            config.local.take().unwrap_or_else(|| {
+                LocalScene::over(CloudSpec {
+                    segments: surface.segments,
+                    quads: surface.quads,
+                    ..CloudSpec::default()
+                })
+            })
+        });
+    }
 }
 
 /// The training config file.
@@ -104,7 +157,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| default_dataset(&args.task));
     let dataset = Dataset::read(&dataset_path)?;
-    origin::check_dataset(&dataset_path, &dataset, task_by_name(&args.task)?.as_ref())?;
+    let task = task_by_name(&args.task)?;
+    origin::check_dataset(&dataset_path, &dataset, task.as_ref())?;
     // Every value is checked, and both stages set up, before either trains.
     anyhow::ensure!(
         config.checkpoint_every >= 1,
@@ -119,13 +173,10 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let mut diffusion = config.diffusion.clone();
     let d = dataset.num_keypoints() * 3;
     diffusion.model.unet.state_dim = d;
-    anyhow::ensure!(
-        diffusion.model.scene_dim == 0,
-        "{}: scene_dim = {}, but `train` has no scene encoder yet to compute the features",
-        config_path.display(),
-        diffusion.model.scene_dim
-    );
-    diffusion.model.unet.global_dim = 2 * d;
+    if let Some(choice) = args.scene {
+        choice.apply(&mut diffusion.model.scene, task.as_ref());
+    }
+    diffusion.model.unet.global_dim = 2 * d + diffusion.model.scene.feature();
     diffusion
         .validate()
         .with_context(|| format!("{}: diffusion", config_path.display()))?;

@@ -24,6 +24,8 @@ pub struct LevelBatch {
     pub previous: Tensor,
     /// The dataset trajectory of each chain.
     pub trajectories: Vec<usize>,
+    /// The time step of each chain's first state (its o_cur) in its trajectory.
+    pub starts: Vec<usize>,
 }
 
 /// The indices of `m` evenly spaced states from `start` to `end`, rounded.
@@ -56,11 +58,13 @@ pub fn level_batch(
         Vec::with_capacity(size * m_prev * d),
     );
     let mut trajectories = Vec::with_capacity(size);
+    let mut starts = Vec::with_capacity(size);
     for _ in 0..size {
         let i = ids[rng.random_range(0..ids.len())];
         trajectories.push(i);
         let start = rng.random_range(0..=horizon + 1 - m);
         let end = rng.random_range(start + m - 1..=horizon);
+        starts.push(start);
         for t in even_indices(start, end, m) {
             target.extend_from_slice(dataset.state(i, t));
         }
@@ -85,5 +89,6 @@ pub fn level_batch(
         target,
         previous: (previous + noise)?,
         trajectories,
+        starts,
     })
 }

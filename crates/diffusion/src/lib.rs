@@ -12,11 +12,12 @@
 //!   schedule; [`SubgoalDiffuser::sample_level`] refines one level from a [`LevelQuery`];
 //! - [`DiffusionTrainer`]: the hierarchy's training samples ([`level_batch`]), AdamW, an EMA
 //!   of the weights, versioned checkpoints and exact resumption;
-//! - the scene encoders' parts (Method 4.1; not yet wired into the diffuser): the global
-//!   encoder [`SceneCnn`] over a [`SceneVolume`] (the truncated SDF on a voxel grid), and the
-//!   local [`PointNet`] over the object's point cloud built from its keypoints ([`CloudSpec`])
-//!   with each point's distance to the scene, grouped by [`farthest_point_sampling`] and
-//!   [`ball_query`].
+//! - the scene conditioning ([`SceneConfig`], Method 4.1), trained end to end with the
+//!   diffuser: the global encoder [`SceneCnn`] over a [`SceneVolume`] (the truncated SDF on a
+//!   voxel grid over the workspace), and the local [`PointNet`] over the object's point cloud
+//!   at o_cur, built from its keypoints ([`CloudSpec`]) with each point's distance to the
+//!   scene, grouped by [`farthest_point_sampling`] and [`ball_query`]; at sampling, a
+//!   [`SceneContext`] holds an episode's scene and its global feature.
 //!
 //! ```
 //! use candle_core::Device;
@@ -83,8 +84,9 @@ pub use process::{
     q_sample, sample,
 };
 pub use scene::{
-    CloudSpec, PointNet, PointNetConfig, SceneCnn, SceneCnnConfig, SceneVolume, SetAbstraction,
-    ball_query, farthest_point_sampling, point_distances,
+    CloudSpec, GlobalScene, LocalScene, PointNet, PointNetConfig, SceneCnn, SceneCnnConfig,
+    SceneConfig, SceneContext, SceneVolume, SetAbstraction, VolumeSpec, ball_query,
+    farthest_point_sampling, point_distances,
 };
 pub use schedule::{NoiseSchedule, ScheduleConfig};
 pub use train::{DiffusionTrainer, KIND, LrSchedule, TrainConfig, export};

@@ -5,19 +5,22 @@
 //! spaced in training; redistributed by reachability at inference).
 //!
 //! States enter normalised (the dataset's statistics, stored with the model). The global
-//! conditioning is (o_cur, o_G) and, when `scene_dim` > 0, a scene feature of that size (the
-//! SDF scene encoder's output, supplied by the caller). With `coarse_to_fine` off, the
-//! per-position conditioning is zero: the paper's "w/o coarse-to-fine" ablation.
+//! conditioning is (o_cur, o_G) and, when [`SceneConfig`] names encoders, the scene feature
+//! they compute (the global 3-D CNN's, then the local PointNet++'s), trained jointly. With
+//! `coarse_to_fine` off, the per-position conditioning is zero: the paper's "w/o
+//! coarse-to-fine" ablation.
 
 use std::path::Path;
 
 use candle_core::{DType, Device, Tensor};
 use serde::{Deserialize, Serialize};
 use subdiff_nn::{Normalizer, Params, checkpoint, mish};
+use subdiff_sdf::Scene;
 
 use crate::error::{DiffusionError, Result};
 use crate::interpolation::{even_positions, interpolation_matrix};
 use crate::process::{Conditioned, Denoiser, Prediction, Sampler, sample};
+use crate::scene::{SceneConfig, SceneContext, SceneEncoders, SceneVolume};
 use crate::schedule::{NoiseSchedule, ScheduleConfig};
 use crate::train::{KIND, TrainConfig};
 use crate::unet::{TemporalUnet, UnetConfig};
@@ -27,10 +30,10 @@ use crate::unet::{TemporalUnet, UnetConfig};
 #[serde(default, deny_unknown_fields)]
 pub struct DiffuserConfig {
     /// The network (its `local_dim` is f_φ's latent size; `global_dim` must be
-    /// 2 × state_dim + scene_dim).
+    /// 2 × state_dim + the scene feature's size).
     pub unet: UnetConfig,
-    /// Size of the optional scene feature in the global conditioning (0: none).
-    pub scene_dim: usize,
+    /// The scene encoders whose features join the global conditioning (none by default).
+    pub scene: SceneConfig,
     /// The noise schedule.
     pub schedule: ScheduleConfig,
     /// Chain lengths per level, M₀ = 2 first (paper: 2, 3, 5, 7, 9, 17).
@@ -68,7 +71,7 @@ impl Default for DiffuserConfig {
     fn default() -> Self {
         Self {
             unet: UnetConfig::default(),
-            scene_dim: 0,
+            scene: SceneConfig::default(),
             schedule: ScheduleConfig::default(),
             hierarchy: vec![2, 3, 5, 7, 9, 17],
             encoder_hidden: 64,
@@ -89,13 +92,20 @@ impl DiffuserConfig {
     pub fn validate(&self) -> Result<()> {
         self.unet.validate()?;
         let fail = |m: String| Err(DiffusionError::Config(m));
-        let global = 2 * self.unet.state_dim + self.scene_dim;
+        let global = 2 * self.unet.state_dim + self.scene.feature();
         if self.unet.global_dim != global {
             return fail(format!(
-                "global_dim is {}, but 2 × state_dim + scene_dim = {global}",
+                "global_dim is {}, but 2 × state_dim + the scene feature = {global}",
                 self.unet.global_dim
             ));
         }
+        if self.scene.local.is_some() && !self.unet.state_dim.is_multiple_of(3) {
+            return fail(format!(
+                "the local scene feature builds the object from 3-D keypoints, but state_dim is {}",
+                self.unet.state_dim
+            ));
+        }
+        self.scene.validate(self.unet.state_dim / 3)?;
         if self.hierarchy.len() < 2
             || self.hierarchy[0] != 2
             || self.hierarchy.windows(2).any(|w| w[1] <= w[0])
@@ -120,9 +130,9 @@ impl DiffuserConfig {
                 self.clip_denoised
             ));
         }
-        if self.encoder_hidden > UnetConfig::MAX_WIDTH || self.scene_dim > UnetConfig::MAX_WIDTH {
+        if self.encoder_hidden > UnetConfig::MAX_WIDTH {
             return fail(format!(
-                "encoder_hidden and scene_dim must be at most {}",
+                "encoder_hidden must be at most {}",
                 UnetConfig::MAX_WIDTH
             ));
         }
@@ -138,6 +148,7 @@ pub struct SubgoalDiffuser {
     config: DiffuserConfig,
     unet: TemporalUnet,
     encoder: [(Tensor, Tensor); 2],
+    scene: SceneEncoders,
     normalizer: Normalizer,
     schedule: NoiseSchedule,
 }
@@ -162,12 +173,14 @@ impl SubgoalDiffuser {
             params.linear("encoder.0", d, config.encoder_hidden)?,
             params.linear("encoder.1", config.encoder_hidden, config.unet.local_dim)?,
         ];
+        let scene = SceneEncoders::new(&config.scene, &mut params)?;
         let unet = TemporalUnet::new(&config.unet, params)?;
         Ok(Self {
             schedule: NoiseSchedule::cosine(&config.schedule),
             config: config.clone(),
             unet,
             encoder,
+            scene,
             normalizer,
         })
     }
@@ -177,7 +190,7 @@ impl SubgoalDiffuser {
         &self.config
     }
 
-    /// The U-Net (its parameters include f_φ's).
+    /// The U-Net (its parameters include f_φ's and the scene encoders').
     pub fn unet(&self) -> &TemporalUnet {
         &self.unet
     }
@@ -192,7 +205,7 @@ impl SubgoalDiffuser {
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
         let saved = checkpoint::load(dir, KIND, device)?;
         let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
-        let config: TrainConfig = saved.config_as().map_err(mismatch)?;
+        let config = saved_config(&saved).map_err(mismatch)?;
         let normalizer = Normalizer::from_named(&saved.tensors).map_err(mismatch)?;
         // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
         let params = Params::new(config.seed, device).with_limit(saved.scalars());
@@ -262,15 +275,15 @@ impl SubgoalDiffuser {
     }
 
     /// The global conditioning `[B, 2D + S]`: the chains' normalised ends (from `chains`
-    /// `[B, D, M]`), then the scene features `[B, S]`, required exactly when S = `scene_dim`
-    /// > 0.
+    /// `[B, D, M]`), then the scene features `[B, S]` ([`Self::scene_features`]), required
+    /// exactly when the model has scene encoders (S > 0).
     pub fn global_conditioning(&self, chains: &Tensor, scene: Option<&Tensor>) -> Result<Tensor> {
         let (batch, _, m) = chains.dims3()?;
         let mut parts = vec![
             chains.narrow(2, 0, 1)?.squeeze(2)?,
             chains.narrow(2, m - 1, 1)?.squeeze(2)?,
         ];
-        match (scene, self.config.scene_dim) {
+        match (scene, self.config.scene.feature()) {
             (None, 0) => {}
             (Some(scene), s) if s > 0 && scene.dims() == [batch, s] => parts.push(scene.clone()),
             (scene, s) => {
@@ -281,6 +294,60 @@ impl SubgoalDiffuser {
             }
         }
         Ok(Tensor::cat(&parts, 1)?)
+    }
+
+    /// The volume the global encoder reads for `scene` (none without a global encoder).
+    pub fn scene_volume(&self, scene: &Scene) -> Result<Option<SceneVolume>> {
+        self.scene.volume(scene)
+    }
+
+    /// The scene features `[B, S]` of B samples, each the object at o_cur (`states`, stacked
+    /// keypoints in metres) in its scene (`scenes`, with its [`Self::scene_volume`] in
+    /// `volumes` when the model has a global encoder); none when the model has no encoders.
+    pub fn scene_features(
+        &self,
+        volumes: &[&SceneVolume],
+        scenes: &[&Scene],
+        states: &[&[f32]],
+    ) -> Result<Option<Tensor>> {
+        let device = self.unet.params().device();
+        let global = self.scene.global(volumes, device)?;
+        let local = self.scene.local(scenes, states, device)?;
+        SceneEncoders::join(global, local)
+    }
+
+    /// `scene` made ready for sampling: its global feature computed once (the scene is an
+    /// episode's, fixed while the object moves).
+    pub fn scene_context(&self, scene: &Scene) -> Result<SceneContext> {
+        let global = match self.scene.volume(scene)? {
+            Some(volume) => self.scene.global(&[&volume], self.unet.params().device())?,
+            None => None,
+        };
+        Ok(SceneContext {
+            scene: scene.clone(),
+            global,
+        })
+    }
+
+    /// The scene feature `[samples, S]` of a query, from its context and o_cur; none when the
+    /// model has no encoders (a given context is then unused).
+    fn query_scene(&self, query: &LevelQuery, samples: usize) -> Result<Option<Tensor>> {
+        if !self.config.scene.is_enabled() {
+            return Ok(None);
+        }
+        let context = query.scene.ok_or_else(|| {
+            DiffusionError::Shape(
+                "the model is conditioned on the scene: the query needs its scene context \
+                 (SubgoalDiffuser::scene_context)"
+                    .into(),
+            )
+        })?;
+        let device = self.unet.params().device();
+        let local = self
+            .scene
+            .local(&[&context.scene], &[query.o_cur], device)?;
+        let feature = SceneEncoders::join(context.global.clone(), local)?;
+        feature.map(|f| Ok(f.repeat((samples, 1))?)).transpose()
     }
 
     /// The network with a batch's conditioning: `global` from [`Self::global_conditioning`],
@@ -337,10 +404,7 @@ impl SubgoalDiffuser {
         let ends = to_chain(ends_states)?;
         let previous = to_chain(query.previous.iter().map(Vec::as_slice).collect())?;
         let local = self.local_conditioning(&previous, query.positions, length)?;
-        let scene = query
-            .scene
-            .map(|f| Tensor::new(f, device)?.unsqueeze(0)?.repeat((samples, 1)))
-            .transpose()?;
+        let scene = self.query_scene(query, samples)?;
         let global = self.global_conditioning(&ends, scene.as_ref())?;
         let chains = sample(
             &self.denoiser(&global, &local),
@@ -379,6 +443,25 @@ pub struct LevelQuery<'a> {
     pub positions: &'a [f64],
     /// M, the states of the chain sampled.
     pub length: usize,
-    /// The scene feature, when the model takes one (`scene_dim` values).
-    pub scene: Option<&'a [f32]>,
+    /// The scene, required when the model is conditioned on it (ignored otherwise).
+    pub scene: Option<&'a SceneContext>,
+}
+
+/// The training config a checkpoint holds, brought up to date: checkpoints written before the
+/// scene encoders carry `model.scene_dim = 0` (a size no run could train other than 0), which
+/// is dropped.
+pub(crate) fn saved_config(
+    saved: &checkpoint::Checkpoint,
+) -> std::result::Result<TrainConfig, String> {
+    let mut config = saved.config.clone();
+    if let Some(toml::Value::Table(model)) = config.get_mut("model")
+        && let Some(legacy) = model.remove("scene_dim")
+        && legacy.as_integer() != Some(0)
+    {
+        return Err(format!(
+            "config: model.scene_dim = {legacy} (an external scene feature, no longer taken: \
+             the model's own encoders are [model.scene])"
+        ));
+    }
+    config.try_into().map_err(|e| format!("config: {e}"))
 }

@@ -2,7 +2,7 @@
 //! checkpoints from which a run resumes exactly (step s draws its batch from the stream
 //! (seed, s)).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 use candle_core::{Device, Tensor};
@@ -13,11 +13,12 @@ use subdiff_dataset::Dataset;
 use subdiff_nn::checkpoint::{self, Origin};
 use subdiff_nn::{AdamW, AdamWConfig, Normalizer, Params};
 
-use crate::data::level_batch;
+use crate::data::{LevelBatch, level_batch};
 use crate::error::{DiffusionError, Result};
 use crate::interpolation::even_positions;
-use crate::model::{DiffuserConfig, Normalization, SubgoalDiffuser};
+use crate::model::{DiffuserConfig, Normalization, SubgoalDiffuser, saved_config};
 use crate::process::{LossWeighting, denoising_loss};
+use crate::scene::SceneVolume;
 
 /// The checkpoint kind.
 pub const KIND: &str = "subgoal-diffuser";
@@ -123,7 +124,9 @@ pub struct DiffusionTrainer<'a> {
     /// What the checkpoints record they were trained for: the dataset's task and model.
     origin: Origin,
     ids: Vec<usize>,
-    scene: Option<Tensor>,
+    /// The global encoder's input per trajectory, computed when first drawn (a volume is
+    /// fixed; only the encoder's weights change).
+    volumes: HashMap<usize, SceneVolume>,
 }
 
 impl<'a> DiffusionTrainer<'a> {
@@ -189,24 +192,42 @@ impl<'a> DiffusionTrainer<'a> {
             dataset,
             origin: Origin::new(&dataset.meta().task, dataset.meta().model.as_deref()),
             ids,
-            scene: None,
+            volumes: HashMap::new(),
         })
     }
 
-    /// Gives each dataset trajectory its scene feature: `features` holds `scene_dim` values
-    /// per trajectory, in dataset order (they are the dataset's, not the run's: give them
-    /// again after [`Self::resume`]).
-    pub fn with_scene_features(mut self, features: Vec<f32>) -> Result<Self> {
-        let (n, s) = (self.dataset.len(), self.config.model.scene_dim);
-        if s == 0 || features.len() != n * s {
-            return Err(DiffusionError::Shape(format!(
-                "scene features: expected {n} trajectories × scene_dim {s} values, got {}",
-                features.len()
-            )));
+    /// The scene features of a batch (none for a model without scene encoders): each chain's
+    /// trajectory's scene (the dataset's obstacle rows), with the object at the chain's first
+    /// state.
+    fn scene_features(&mut self, batch: &LevelBatch) -> Result<Option<Tensor>> {
+        if !self.config.model.scene.is_enabled() {
+            return Ok(None);
         }
-        let device = self.model.unet().params().device();
-        self.scene = Some(Tensor::from_vec(features, (n, s), device)?);
-        Ok(self)
+        let scenes: Vec<_> = batch
+            .trajectories
+            .iter()
+            .map(|&i| self.dataset.scene(i))
+            .collect();
+        for (&i, scene) in batch.trajectories.iter().zip(&scenes) {
+            if !self.volumes.contains_key(&i)
+                && let Some(volume) = self.model.scene_volume(scene)?
+            {
+                self.volumes.insert(i, volume);
+            }
+        }
+        let volumes: Vec<&SceneVolume> = batch
+            .trajectories
+            .iter()
+            .filter_map(|i| self.volumes.get(i))
+            .collect();
+        let states: Vec<&[f32]> = batch
+            .trajectories
+            .iter()
+            .zip(&batch.starts)
+            .map(|(&i, &t)| self.dataset.state(i, t))
+            .collect();
+        let scenes: Vec<_> = scenes.iter().collect();
+        self.model.scene_features(&volumes, &scenes, &states)
     }
 
     /// One step; returns the batch's denoising loss.
@@ -226,19 +247,7 @@ impl<'a> DiffusionTrainer<'a> {
             &even_positions(m_prev),
             batch.target.dim(2)?,
         )?;
-        let scene = match (&self.scene, self.config.model.scene_dim) {
-            (_, 0) => None,
-            (Some(features), _) => {
-                let rows: Vec<u32> = batch.trajectories.iter().map(|&i| i as u32).collect();
-                let rows = Tensor::new(rows.as_slice(), features.device())?;
-                Some(features.index_select(&rows, 0)?)
-            }
-            (None, s) => {
-                return Err(DiffusionError::Config(format!(
-                    "scene_dim is {s} but no scene features were given (with_scene_features)"
-                )));
-            }
-        };
+        let scene = self.scene_features(&batch)?;
         let global = self
             .model
             .global_conditioning(&batch.target, scene.as_ref())?;
@@ -350,7 +359,7 @@ impl<'a> DiffusionTrainer<'a> {
     ) -> Result<Self> {
         let saved = checkpoint::load(dir, KIND, device)?;
         let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
-        let config: TrainConfig = saved.config_as().map_err(mismatch)?;
+        let config = saved_config(&saved).map_err(mismatch)?;
         // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
         let params = Params::new(config.seed, device).with_limit(saved.scalars());
         let mut trainer = Self::with_params(&config, dataset, ids, params)?;

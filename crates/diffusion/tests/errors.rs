@@ -1,5 +1,4 @@
-//! Bad configs, checkpoints and queries give one clear error naming the problem; the scene
-//! feature enters the global conditioning.
+//! Bad configs, checkpoints and queries give one clear error naming the problem.
 
 mod common;
 
@@ -12,19 +11,18 @@ use subdiff_diffusion::{
 use subdiff_nn::checkpoint;
 
 /// A tiny diffuser for the toy dataset (3 coordinates a state).
-fn tiny(scene_dim: usize) -> TrainConfig {
+fn tiny() -> TrainConfig {
     TrainConfig {
         model: DiffuserConfig {
             unet: UnetConfig {
                 state_dim: 3,
                 local_dim: 4,
-                global_dim: 6 + scene_dim,
+                global_dim: 6,
                 dim: 8,
                 dim_mults: vec![1, 2],
                 kernel: 3,
                 groups: 4,
             },
-            scene_dim,
             schedule: ScheduleConfig {
                 steps: 10,
                 ..Default::default()
@@ -47,7 +45,7 @@ fn config_error(config: &DiffuserConfig) -> String {
 
 #[test]
 fn bad_configs_say_what_is_wrong() {
-    let good = tiny(0).model;
+    let good = tiny().model;
     assert!(good.validate().is_ok());
     let mut c = good.clone();
     c.unet.global_dim = 7;
@@ -86,21 +84,21 @@ fn bad_configs_say_what_is_wrong() {
     assert!(
         refused(&TrainConfig {
             batch_size: 0,
-            ..tiny(0)
+            ..tiny()
         })
         .contains("batch_size")
     );
     assert!(
         refused(&TrainConfig {
             ema_decay: 1.5,
-            ..tiny(0)
+            ..tiny()
         })
         .contains("ema_decay")
     );
-    let mut c = tiny(0);
+    let mut c = tiny();
     c.optimizer.learning_rate = f64::NAN;
     assert!(refused(&c).contains("learning_rate"));
-    let mut c = tiny(0);
+    let mut c = tiny();
     c.model.hierarchy = vec![2, 3, 500];
     let err = DiffusionTrainer::new(&c, &dataset, vec![0, 1], &Device::Cpu)
         .err()
@@ -109,7 +107,7 @@ fn bad_configs_say_what_is_wrong() {
         err.to_string().contains("finest level's 500 states"),
         "{err}"
     );
-    let err = DiffusionTrainer::new(&tiny(0), &dataset, vec![], &Device::Cpu)
+    let err = DiffusionTrainer::new(&tiny(), &dataset, vec![], &Device::Cpu)
         .err()
         .expect("no training trajectory");
     assert!(err.to_string().contains("at least one"), "{err}");
@@ -119,7 +117,7 @@ fn bad_configs_say_what_is_wrong() {
     let err = toml::from_str::<TrainConfig>("[model.unet]\ndim = \"wide\"\n").unwrap_err();
     assert!(err.to_string().contains("dim"), "{err}");
     // The trainer refuses a model whose state size is not the dataset's.
-    let mut wrong = tiny(0);
+    let mut wrong = tiny();
     wrong.model.unet.state_dim = 4;
     wrong.model.unet.global_dim = 8;
     let err = DiffusionTrainer::new(&wrong, &dataset, vec![0, 1], &Device::Cpu)
@@ -134,7 +132,7 @@ fn bad_checkpoints_name_the_folder_and_the_problem() {
     let device = Device::Cpu;
     let ids: Vec<usize> = (0..64).collect();
     let dir = tempfile::tempdir().unwrap();
-    let mut trainer = DiffusionTrainer::new(&tiny(0), &dataset, ids.clone(), &device).unwrap();
+    let mut trainer = DiffusionTrainer::new(&tiny(), &dataset, ids.clone(), &device).unwrap();
     trainer.step().unwrap();
     trainer.save(dir.path()).unwrap();
     assert!(DiffusionTrainer::resume(dir.path(), &dataset, ids.clone(), &device).is_ok());
@@ -203,57 +201,27 @@ fn bad_checkpoints_name_the_folder_and_the_problem() {
 }
 
 #[test]
-fn the_scene_feature_enters_the_global_conditioning() {
+fn malformed_queries_are_refused() {
     let dataset = toy_dataset();
-    let device = Device::Cpu;
-    let ids: Vec<usize> = (0..64).collect();
-    let config = tiny(2);
-    let mut bare = DiffusionTrainer::new(&config, &dataset, ids.clone(), &device).unwrap();
-    assert!(
-        bare.step()
-            .unwrap_err()
-            .to_string()
-            .contains("no scene features")
-    );
-    let short = DiffusionTrainer::new(&config, &dataset, ids.clone(), &device).unwrap();
-    assert!(short.with_scene_features(vec![0.0; 5]).is_err());
-
-    // One feature per trajectory: its side, twice.
-    let features: Vec<f32> = (0..64)
-        .flat_map(|i| if i % 2 == 0 { [1.0, 1.0] } else { [-1.0, -1.0] })
-        .collect();
-    let mut trainer = DiffusionTrainer::new(&config, &dataset, ids, &device)
+    let model = DiffusionTrainer::new(&tiny(), &dataset, (0..64).collect(), &Device::Cpu)
         .unwrap()
-        .with_scene_features(features)
+        .ema_model()
         .unwrap();
-    for _ in 0..3 {
-        assert!(trainer.step().unwrap().is_finite());
-    }
-    let model = trainer.model();
     let (start, goal) = ([-1.0f32, 0.0, 0.0], [1.0f32, 0.0, 0.0]);
     let coarse = vec![start.to_vec(), vec![0.0, 0.5, 0.0], goal.to_vec()];
-    let query = |scene| LevelQuery {
+    let mut bad = LevelQuery {
         o_cur: &start,
         o_goal: &goal,
         previous: &coarse,
         positions: &[0.0, 0.5, 1.0],
-        length: 5,
-        scene,
+        length: 1,
+        scene: None,
     };
-    let sample = |scene| model.sample_level(&query(scene), 2, Sampler::Ddim(5), 3);
-    assert!(sample(None).is_err());
-    assert!(sample(Some(&[1.0][..])).is_err());
-    let (up, down) = (
-        sample(Some(&[1.0, 1.0][..])).unwrap(),
-        sample(Some(&[-1.0, -1.0][..])).unwrap(),
-    );
-    assert_ne!(up, down);
-    // Malformed queries.
-    let mut bad = query(Some(&[1.0, 1.0][..]));
-    bad.length = 1;
     assert!(model.sample_level(&bad, 2, Sampler::Ddpm, 3).is_err());
     let wrong_state = [vec![0.0f32; 4], vec![0.0; 3]];
     bad.length = 5;
     bad.previous = &wrong_state;
     assert!(model.sample_level(&bad, 2, Sampler::Ddpm, 3).is_err());
+    bad.previous = &coarse;
+    assert!(model.sample_level(&bad, 2, Sampler::Ddpm, 3).is_ok());
 }

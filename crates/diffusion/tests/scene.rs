@@ -75,7 +75,7 @@ fn the_scene_volume_is_the_truncated_distance_on_a_grid_spanning_the_box() {
         offset: 0.0,
     }])
     .unwrap();
-    let volume = SceneVolume::new(&floor, [0.0; 3], [1.0, 0.5, 0.25], 5, 0.2).unwrap();
+    let volume = SceneVolume::new(&floor, &spec([0.0; 3], [1.0, 0.5, 0.25], 5, 0.2)).unwrap();
     assert_eq!(volume.dims, [5, 3, 2]);
     for (n, &v) in volume.values.iter().enumerate() {
         let expected = if n % 2 == 0 { 0.0 } else { 1.0 };
@@ -87,17 +87,32 @@ fn the_scene_volume_is_the_truncated_distance_on_a_grid_spanning_the_box() {
         radius: 0.1,
     }])
     .unwrap();
-    let volume = SceneVolume::new(&ball, [0.0; 3], [1.0; 3], 11, 0.1).unwrap();
+    let volume = SceneVolume::new(&ball, &spec([0.0; 3], [1.0; 3], 11, 0.1)).unwrap();
     assert_eq!(volume.dims, [11; 3]);
     let at = |i: usize, j: usize, k: usize| volume.values[(i * 11 + j) * 11 + k];
     assert_eq!((at(5, 5, 5), at(0, 0, 0)), (-1.0, 1.0));
-    assert!(SceneVolume::new(&ball, [0.0; 3], [1.0; 3], 1, 0.1).is_err());
+    assert!(SceneVolume::new(&ball, &spec([0.0; 3], [1.0; 3], 1, 0.1)).is_err());
+    assert!(SceneVolume::new(&ball, &spec([0.0; 3], [0.0, 1.0, 1.0], 11, 0.1)).is_err());
+}
+
+fn spec(
+    min: [f64; 3],
+    max: [f64; 3],
+    nodes: usize,
+    truncation: f64,
+) -> subdiff_diffusion::VolumeSpec {
+    subdiff_diffusion::VolumeSpec {
+        min,
+        max,
+        nodes,
+        truncation,
+    }
 }
 
 #[test]
 fn the_scene_cnn_learns_where_an_obstacle_is() {
     use candle_core::{Device, Tensor};
-    use subdiff_diffusion::{SceneCnn, SceneCnnConfig, SceneVolume};
+    use subdiff_diffusion::{SceneCnn, SceneCnnConfig, SceneVolume, VolumeSpec};
     use subdiff_nn::Params;
     use subdiff_sdf::{Scene, Shape};
     // Eight scenes of one ball at x from 0.2 to 0.8 m: the encoder (its feature the
@@ -111,7 +126,15 @@ fn the_scene_cnn_learns_where_an_obstacle_is() {
             radius: 0.15,
         }])
         .unwrap();
-        let volume = SceneVolume::new(&ball, [0.0; 3], [1.0; 3], 16, 0.3).unwrap();
+        let volume = SceneVolume::new(
+            &ball,
+            &VolumeSpec {
+                nodes: 16,
+                truncation: 0.3,
+                ..VolumeSpec::over([0.0; 3], [1.0; 3])
+            },
+        )
+        .unwrap();
         assert_eq!(volume.dims, [16; 3]);
         values.extend(volume.values);
     }

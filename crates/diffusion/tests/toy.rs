@@ -30,7 +30,6 @@ fn config(coarse_to_fine: bool) -> TrainConfig {
                 groups: 8,
             },
             schedule: ScheduleConfig::default(),
-            scene_dim: 0,
             hierarchy: vec![2, 3, 5],
             encoder_hidden: 32,
             coarse_to_fine,

@@ -11,7 +11,8 @@
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
-use subdiff_diffusion::{LevelQuery, Sampler, even_positions};
+use subdiff_diffusion::{LevelQuery, Sampler, SceneContext, even_positions};
+use subdiff_sdf::Scene;
 
 use crate::error::{Error, Result};
 use crate::level_sampler::LevelSampler;
@@ -134,13 +135,19 @@ impl SubgoalGenerator {
         &self.config
     }
 
-    /// A chain from `o_cur` to `o_goal` (D values each, metres); `scene` the scene feature
-    /// when the diffuser takes one; `seed` seeds every level's sampling.
+    /// An episode's `scene` made ready for [`generate`](Self::generate), if the level sampler
+    /// is conditioned on it (`None` otherwise).
+    pub fn scene_context(&self, scene: &Scene) -> Result<Option<SceneContext>> {
+        self.sampler.scene_context(scene)
+    }
+
+    /// A chain from `o_cur` to `o_goal` (D values each, metres); `scene` from
+    /// [`scene_context`](Self::scene_context); `seed` seeds every level's sampling.
     pub fn generate(
         &self,
         o_cur: &[f32],
         o_goal: &[f32],
-        scene: Option<&[f32]>,
+        scene: Option<&SceneContext>,
         seed: u64,
     ) -> Result<Generated> {
         self.generate_at_least(o_cur, o_goal, scene, seed, 0)
@@ -152,7 +159,7 @@ impl SubgoalGenerator {
         &self,
         o_cur: &[f32],
         o_goal: &[f32],
-        scene: Option<&[f32]>,
+        scene: Option<&SceneContext>,
         seed: u64,
         min_level: usize,
     ) -> Result<Generated> {

@@ -4,7 +4,8 @@
 
 use std::sync::Arc;
 
-use subdiff_diffusion::{LevelQuery, Sampler, SubgoalDiffuser, even_positions};
+use subdiff_diffusion::{LevelQuery, Sampler, SceneContext, SubgoalDiffuser, even_positions};
+use subdiff_sdf::Scene;
 
 use crate::error::Result;
 
@@ -21,6 +22,13 @@ pub trait LevelSampler {
         samples: usize,
         seed: u64,
     ) -> Result<Vec<Vec<Vec<f32>>>>;
+
+    /// An episode's `scene` made ready for the queries, if the sampler is conditioned on it
+    /// (by default it is not).
+    fn scene_context(&self, scene: &Scene) -> Result<Option<SceneContext>> {
+        let _ = scene;
+        Ok(None)
+    }
 }
 
 /// The subgoal diffuser with its reverse process.
@@ -50,6 +58,13 @@ impl LevelSampler for DiffuserSampler {
         Ok(self
             .model
             .sample_level(query, samples, self.sampler, seed)?)
+    }
+
+    fn scene_context(&self, scene: &Scene) -> Result<Option<SceneContext>> {
+        if !self.model.config().scene.is_enabled() {
+            return Ok(None);
+        }
+        Ok(Some(self.model.scene_context(scene)?))
     }
 }
 

@@ -107,10 +107,12 @@ pub fn chain_quality(
             dataset.state(t.trajectory, t.start),
             dataset.state(t.trajectory, t.end),
         );
+        // The trajectory's own scene, for a diffuser conditioned on it.
+        let scene = generator.scene_context(&dataset.scene(t.trajectory))?;
         let mut errors = Vec::new();
         for c in 0..chains {
             let chain_seed = seed.wrapping_add((n * chains + c) as u64);
-            let generated = generator.generate(o_cur, o_goal, None, chain_seed)?;
+            let generated = generator.generate(o_cur, o_goal, scene.as_ref(), chain_seed)?;
             let m = generated.chain.len();
             let truth = even_indices(t.start, t.end, m);
             let inner = 1..m - 1;

@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use subdiff_diffusion::even_indices;
+use subdiff_diffusion::{SceneContext, even_indices};
 use subdiff_mppi::stacked_distance;
 use subdiff_tasks::{Episode, Generation};
 
@@ -31,6 +31,7 @@ pub struct GeneratorSource {
     generator: SubgoalGenerator,
     stall_progress: f64,
     goal: Vec<f64>,
+    scene: Option<SceneContext>,
     min_level: usize,
     previous: Option<(f64, usize)>,
 }
@@ -42,6 +43,7 @@ impl GeneratorSource {
             generator,
             stall_progress,
             goal: Vec::new(),
+            scene: None,
             min_level: 0,
             previous: None,
         }
@@ -51,6 +53,7 @@ impl GeneratorSource {
 impl SubgoalSource for GeneratorSource {
     fn reset(&mut self, episode: &Episode) -> Result<()> {
         self.goal = episode.goal.clone();
+        self.scene = self.generator.scene_context(&episode.scene)?;
         self.min_level = 0;
         self.previous = None;
         Ok(())
@@ -68,7 +71,7 @@ impl SubgoalSource for GeneratorSource {
         let generated = self.generator.generate_at_least(
             &to_f32(observed),
             &to_f32(&self.goal),
-            None,
+            self.scene.as_ref(),
             seed,
             self.min_level,
         )?;

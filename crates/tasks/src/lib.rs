@@ -48,5 +48,5 @@ pub use random_policy::{RandomPolicyConfig, collect_trajectory};
 pub use rope::{ROPE_LENGTH, RopeTask};
 pub use runner::{EpisodeRecord, StepRecord, run_episode, run_episode_with_progress};
 pub use script::{MAX_START_STEPS, REACH_MARGIN, Script};
-pub use task::{Aabb, Check, Episode, Outcome, Task, assets_dir, task_by_name};
+pub use task::{Aabb, Check, Episode, Outcome, Surface, Task, assets_dir, task_by_name};
 pub use testset::{ObstaclePose, TestPair, TestSet};

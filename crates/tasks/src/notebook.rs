@@ -4,14 +4,18 @@
 //!
 //! Control: 5 physics steps of 4 ms per 20 ms control step, |u| ≤ 2 cm. Each episode's seed
 //! places the three box obstacles (0.08 × 0.08 × 0.24 m, any yaw) on the floor in
-//! x ∈ [−0.45, 0.3], y ∈ [−0.45, 0.45], clear of the notebook, the table and one another.
-//! The random policy's workspace is x ∈ [−0.45, 0.75], y ∈ [−0.45, 0.45], z ∈ [0.005, 0.7].
+//! x ∈ [−0.45, 0.3], y ∈ [−0.45, 0.45], clear of the notebook, the table and one another
+//! ([`Task::start`]; the plain test pairs' placement, which never stands between the notebook
+//! and the table). The random policy's workspace is x ∈ [−0.45, 0.75], y ∈ [−0.45, 0.45],
+//! z ∈ [0.005, 0.7].
 //!
-//! Collection starts ([`Task::reset`]) put the notebook at a random pose on the floor or the
-//! table with a random hinge angle, so that the random policy's data covers the table and the
-//! closed notebook (with the test pairs' floor start alone, no state came within 27 cm of a
-//! test goal). They are drawn independently of the test pairs' pick-lay-close script, as the
-//! paper's random-policy setting requires.
+//! Collection starts ([`Task::reset`]) place the obstacles anew, anywhere on the floor in
+//! front of the table (so that they can stand in the way, as in the obstacle pairs), then put
+//! the notebook at a random pose on the floor or the table with a random hinge angle, so that
+//! the random policy's data covers the table and the closed notebook (with the test pairs'
+//! floor start alone, no state came within 27 cm of a test goal). They are drawn
+//! independently of the test pairs' scripts and placements, as the paper's random-policy
+//! setting requires.
 //!
 //! Success, besides the keypoint metric: the hinge within 15° of closed, every keypoint on the
 //! table (above its top, inside its footprint), and the gripper never inside a solid.
@@ -23,8 +27,8 @@ use subdiff_sdf::{Scene, Shape, SignedDistance};
 
 use crate::error::{Result, TaskError};
 use crate::script::{MAX_START_STEPS, Script, jitter};
-use crate::task::{Aabb, Check, Outcome, Task, load_model};
-use crate::testset::TestPair;
+use crate::task::{Aabb, Check, Outcome, Surface, Task, load_model};
+use crate::testset::{ObstaclePose, TestPair};
 
 /// The table's top, metres.
 pub const TABLE_TOP: f64 = 0.3;
@@ -73,6 +77,15 @@ impl Task for NotebookTask {
         cover(0).chain(cover(5)).collect()
     }
 
+    /// The two covers' rectangles, each spanned by its four corner keypoints (k0–k3 and
+    /// k5–k8, in order around; k4 and k9 are the centres).
+    fn surface(&self) -> Surface {
+        Surface {
+            segments: Vec::new(),
+            quads: vec![[0, 1, 2, 3], [5, 6, 7, 8]],
+        }
+    }
+
     fn workspace(&self) -> Aabb {
         Aabb {
             min: [-0.45, -0.45, 0.005],
@@ -90,24 +103,14 @@ impl Task for NotebookTask {
                     rng.random_range(-0.45..=0.3),
                     rng.random_range(-0.45..=0.45),
                 ];
-                // Clear of the notebook (|x| ≤ 0.14, |y| ≤ 0.1) and its lifting column, of the
-                // table and of the other obstacles, with room for a gripper to pass.
-                let near_notebook = p[0].abs() < 0.14 + 0.12 && p[1].abs() < 0.1 + 0.12;
+                // Clear of the notebook and its lifting column, of the table and of the other
+                // obstacles, with room for a gripper to pass.
                 let near_table = p[0] > TABLE_FOOTPRINT[0][0] - 0.12;
-                let crowded = placed
-                    .iter()
-                    .any(|q| (p[0] - q[0]).hypot(p[1] - q[1]) < 0.2);
-                if !(near_notebook || near_table || crowded) {
+                if !(near_notebook(p) || near_table || crowded(p, &placed)) {
                     break p;
                 }
             };
-            placed.push(spot);
-            let yaw: f64 = rng.random_range(0.0..std::f64::consts::PI);
-            sim.set_mocap_pose(
-                name,
-                [spot[0], spot[1], 0.12],
-                [(yaw / 2.0).cos(), 0.0, 0.0, (yaw / 2.0).sin()],
-            )?;
+            place_obstacle(&mut sim, name, spot, &mut rng, &mut placed)?;
         }
         Ok(sim)
     }
@@ -118,8 +121,18 @@ impl Task for NotebookTask {
     /// hinge at a random angle (half), or face down with cover B open or shut under it; the
     /// gripper holding cover A's grasp point. Then settled by simulation (a hinge left part-way
     /// falls open or shut).
+    ///
+    /// The obstacles first: each uniform in x ∈ [−0.45, 0.29], y ∈ [−0.45, 0.45] (its centre;
+    /// up to the table's edge, the notebook's floor region included), any yaw, at least 0.2 m
+    /// from the others' centres.
     fn reset(&self, seed: u64) -> Result<(PhysicsState, Scene)> {
         let mut sim = self.start(seed)?;
+        let mut placement = ChaCha8Rng::seed_from_u64(seed ^ 0x0b57_ac1e_f100);
+        let mut placed = Vec::new();
+        for name in OBSTACLES {
+            let spot = free_spot(&mut placement, FLOOR, &placed, |_| false)?;
+            place_obstacle(&mut sim, name, spot, &mut placement, &mut placed)?;
+        }
         let scene = sim.scene()?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x005e_ed0f_da7a);
         let on_table = rng.random_bool(0.5);
@@ -214,6 +227,15 @@ impl Task for NotebookTask {
         })
     }
 
+    /// Ten pairs by [`obstacle_pair`]'s rules (the test set: seeds from 3000; the validation
+    /// set, five pairs: seeds from 3500).
+    fn generate_obstacle_pairs(&self, validation: bool) -> Result<Vec<TestPair>> {
+        let (count, first) = if validation { (5, 3500) } else { (10, 3000) };
+        (0..count)
+            .map(|i| obstacle_pair(self, i, first + 10 * i as u64))
+            .collect()
+    }
+
     /// Ten pairs: the notebook dragged a little on the floor (the start), then the scripted
     /// pick, lay and close (the goal), each jittered by the pair's seed.
     fn generate_pairs(&self) -> Result<Vec<TestPair>> {
@@ -243,6 +265,150 @@ impl Task for NotebookTask {
             })
             .collect()
     }
+}
+
+/// Whether an obstacle centred at `p` (x, y) comes near the notebook's start on the floor
+/// (|x| ≤ 0.14, |y| ≤ 0.1, and the drag towards −x) or its lifting column.
+fn near_notebook(p: [f64; 2]) -> bool {
+    p[0].abs() < 0.14 + 0.12 && p[1].abs() < 0.1 + 0.12
+}
+
+/// Whether a centre at `p` is within 0.2 m of one already `placed`.
+fn crowded(p: [f64; 2], placed: &[[f64; 2]]) -> bool {
+    placed
+        .iter()
+        .any(|q| (p[0] - q[0]).hypot(p[1] - q[1]) < 0.2)
+}
+
+/// The largest x of an obstacle's centre that keeps it off the table (its half-diagonal is
+/// 0.057 m).
+const OBSTACLE_MAX_X: f64 = TABLE_FOOTPRINT[0][0] - 0.06;
+
+/// A centre uniform in the rectangle `x` × `y` (metres), not [`crowded`] and not
+/// `excluded`; an error after 10,000 draws.
+fn free_spot(
+    rng: &mut ChaCha8Rng,
+    [x, y]: [[f64; 2]; 2],
+    placed: &[[f64; 2]],
+    excluded: impl Fn([f64; 2]) -> bool,
+) -> Result<[f64; 2]> {
+    for _ in 0..10_000 {
+        let p = [rng.random_range(x[0]..=x[1]), rng.random_range(y[0]..=y[1])];
+        if !(crowded(p, placed) || excluded(p)) {
+            return Ok(p);
+        }
+    }
+    Err(TaskError::Script {
+        name: "obstacle placement".into(),
+        problem: format!("no free spot in x {x:?}, y {y:?} in 10,000 draws"),
+    })
+}
+
+/// The floor in front of the table where an obstacle's centre may stand: x ∈ [−0.45,
+/// [`OBSTACLE_MAX_X`]], y ∈ [−0.45, 0.45].
+const FLOOR: [[f64; 2]; 2] = [[-0.45, OBSTACLE_MAX_X], [-0.45, 0.45]];
+
+/// Stands the obstacle `name` on the floor at `spot` at a yaw drawn from `rng`, records the
+/// spot in `placed`, and returns the pose.
+fn place_obstacle(
+    sim: &mut Simulator,
+    name: &str,
+    spot: [f64; 2],
+    rng: &mut ChaCha8Rng,
+    placed: &mut Vec<[f64; 2]>,
+) -> Result<ObstaclePose> {
+    placed.push(spot);
+    let yaw: f64 = rng.random_range(0.0..std::f64::consts::PI);
+    let pose = ObstaclePose {
+        body: name.to_string(),
+        position: [spot[0], spot[1], 0.12],
+        orientation: [(yaw / 2.0).cos(), 0.0, 0.0, (yaw / 2.0).sin()],
+    };
+    sim.set_mocap_pose(name, pose.position, pose.orientation)?;
+    Ok(pose)
+}
+
+/// The obstacle pairs' rules, written before any method ran on them. Candidate k of pair i
+/// (seed s = the set's first seed + 10 i + k, k = 0, 1, …):
+/// - obstacles: two in the way between the notebook and the table, centres in
+///   x ∈ [0.2, 0.29] and y ∈ [−0.17, −0.1] for one, y ∈ [0.1, 0.17] for the other (a wall
+///   across the straight way, its gap narrower than the notebook), then one anywhere on the
+///   floor in front of the table ([`FLOOR`]) clear of the notebook's start; every yaw
+///   uniform; centres at least 0.2 m apart;
+/// - the start: the plain pairs' drag (the notebook pulled a little towards −x);
+/// - the goal: the plain pairs' pick, lay and close, which lifts the notebook straight up to
+///   0.65 m before carrying it over (the obstacles are 0.24 m tall);
+/// - kept if, along both scripts, the gripper stays at least 3 cm from every solid but the
+///   floor and the table and no keypoint enters an obstacle, and the goal passes the task's
+///   success checks; else candidate k + 1.
+fn obstacle_pair(task: &NotebookTask, i: usize, first_seed: u64) -> Result<TestPair> {
+    for k in 0..10 {
+        let seed = first_seed + k;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(104_729));
+        let mut sim = task.start(seed)?;
+        let mut placed = Vec::new();
+        let mut obstacles = Vec::new();
+        for (n, name) in OBSTACLES.into_iter().enumerate() {
+            let spot = match n {
+                0 => free_spot(&mut rng, [[0.2, 0.29], [-0.17, -0.1]], &placed, |_| false)?,
+                1 => free_spot(&mut rng, [[0.2, 0.29], [0.1, 0.17]], &placed, |_| false)?,
+                _ => free_spot(&mut rng, FLOOR, &placed, near_notebook)?,
+            };
+            obstacles.push(place_obstacle(&mut sim, name, spot, &mut rng, &mut placed)?);
+        }
+        // The obstacles alone: the boxes standing at the placed spots.
+        let at_spot = |shape: &&Shape| {
+            matches!(shape, Shape::Box { pose, .. }
+                if placed.iter().any(|p| p[0] == pose.position[0] && p[1] == pose.position[1]))
+        };
+        let scene = sim.scene()?;
+        let shapes: Vec<Shape> = scene.shapes().iter().filter(at_spot).cloned().collect();
+        let obstacle_scene = match Scene::new(shapes) {
+            Ok(found) if found.shapes().len() == OBSTACLES.len() => found,
+            _ => {
+                return Err(TaskError::Script {
+                    name: format!("obstacles-{i}"),
+                    problem: "the placed obstacles are not among the scene's solids".into(),
+                });
+            }
+        };
+        let name = format!("obstacles-{i}");
+        let start = drag_script(&mut rng);
+        let mut clear = true;
+        let mut path = Vec::new();
+        let mut watch = |sim: &Simulator| {
+            let observed = sim.observe();
+            path.push(observed.gripper);
+            clear &= obstacle_scene.distance(observed.gripper) >= 0.03
+                && observed
+                    .keypoints
+                    .iter()
+                    .all(|&k| obstacle_scene.distance(k) >= 0.0);
+        };
+        start.play_watching(&name, &mut sim, MAX_START_STEPS, &mut watch)?;
+        let goal_script = Script {
+            waypoints: pick_lay_close(sim.observe().gripper, &mut rng),
+            settle: 25,
+        };
+        goal_script.play_watching(&name, &mut sim, task.episode_limit(), &mut watch)?;
+        let success = task
+            .outcome(&sim, &path, &scene)
+            .is_some_and(|o| o.success());
+        if clear && success {
+            return Ok(TestPair {
+                name,
+                seed,
+                start,
+                goal_script,
+                goal: sim.observe().stacked_keypoints(),
+                obstacles,
+            });
+        }
+    }
+    Err(TaskError::Script {
+        name: format!("obstacles-{i}"),
+        problem: "no candidate in 10 kept clear of the obstacles".into(),
+    })
 }
 
 impl NotebookTask {

@@ -15,7 +15,7 @@ use subdiff_dynamics::{Model, Simulator};
 
 use crate::error::Result;
 use crate::script::{MAX_START_STEPS, Script, jitter};
-use crate::task::{Aabb, Task, load_model};
+use crate::task::{Aabb, Surface, Task, load_model};
 use crate::testset::TestPair;
 
 /// The rope's length, metres: no gripper target lies farther than this from the anchor.
@@ -51,9 +51,21 @@ impl Task for RopeTask {
 
     /// Consecutive keypoints, one link (5 cm) apart.
     fn rigid_pairs(&self) -> Vec<(usize, usize)> {
-        (1..self.model.num_keypoints())
-            .map(|i| (i - 1, i))
+        self.surface()
+            .segments
+            .iter()
+            .map(|&[a, b]| (a, b))
             .collect()
+    }
+
+    /// The links: segments between consecutive keypoints.
+    fn surface(&self) -> Surface {
+        Surface {
+            segments: (1..self.model.num_keypoints())
+                .map(|i| [i - 1, i])
+                .collect(),
+            quads: Vec::new(),
+        }
     }
 
     fn max_obstacles(&self) -> usize {

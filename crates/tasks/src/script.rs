@@ -103,6 +103,17 @@ impl Script {
     /// Plays the script on `sim`, refusing one longer than `limit` control steps; returns the
     /// number of steps played.
     pub fn play(&self, name: &str, sim: &mut Simulator, limit: usize) -> Result<usize> {
+        self.play_watching(name, sim, limit, &mut |_| {})
+    }
+
+    /// [`play`](Self::play), calling `watch` after every control step.
+    pub fn play_watching(
+        &self,
+        name: &str,
+        sim: &mut Simulator,
+        limit: usize,
+        watch: &mut dyn FnMut(&Simulator),
+    ) -> Result<usize> {
         let controls = self
             .controls(
                 sim.observe().gripper,
@@ -115,6 +126,7 @@ impl Script {
             })?;
         for u in &controls {
             sim.step(*u)?;
+            watch(sim);
         }
         Ok(controls.len())
     }

@@ -29,6 +29,17 @@ pub(crate) fn load_model(file: &str) -> Result<Model> {
     )?)
 }
 
+/// How an object's keypoints span its surface (for point clouds built from keypoints, as the
+/// scene-conditioned diffuser's local feature does): segments between two keypoints, and
+/// quadrilaterals of four, corners in order around each.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Surface {
+    /// Keypoint pairs (indices).
+    pub segments: Vec<[usize; 2]>,
+    /// Keypoint quadruples.
+    pub quads: Vec<[usize; 4]>,
+}
+
 /// An axis-aligned box, metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Aabb {
@@ -102,6 +113,9 @@ pub trait Task: Send + Sync {
     /// ([`crate::metric::shape_error`]).
     fn rigid_pairs(&self) -> Vec<(usize, usize)>;
 
+    /// How the object's keypoints span its surface.
+    fn surface(&self) -> Surface;
+
     /// The box in which the random policy samples gripper targets.
     fn workspace(&self) -> Aabb;
 
@@ -158,6 +172,27 @@ pub trait Task: Send + Sync {
             path: self.test_set_path(),
             problem: format!("the {} task has no validation set", self.name()),
         })
+    }
+
+    /// Generates the task's pairs whose obstacles stand in the way (what
+    /// `assets/testsets/<name>-obstacles.toml` holds, or with `validation`
+    /// `<name>-obstacles-validation.toml`: the same rules, other seeds). By default the task
+    /// has none.
+    fn generate_obstacle_pairs(&self, validation: bool) -> Result<Vec<TestPair>> {
+        let _ = validation;
+        Err(TaskError::TestSet {
+            path: self.obstacle_set_path(false),
+            problem: format!("the {} task has no obstacle set", self.name()),
+        })
+    }
+
+    /// The obstacle set's path, `assets/testsets/<name>-obstacles.toml` (with `validation`,
+    /// `<name>-obstacles-validation.toml`).
+    fn obstacle_set_path(&self, validation: bool) -> PathBuf {
+        let suffix = if validation { "-validation" } else { "" };
+        assets_dir()
+            .join("testsets")
+            .join(format!("{}-obstacles{suffix}.toml", self.name()))
     }
 
     /// The validation set's path, `assets/testsets/<name>-validation.toml`.

@@ -4,6 +4,8 @@
 
 use std::sync::Arc;
 
+use candle_core::Device;
+
 use crate::Proportional;
 
 use subdiff_mppi::{GoalSetConfig, MppiConfig, ReachRule, stacked_distance};
@@ -212,4 +214,112 @@ fn a_regeneration_without_progress_goes_one_level_finer_for_the_rest_of_the_epis
     };
     assert_eq!(levels(0.0), [0; 8]);
     assert_eq!(levels(0.01), [0, 1, 1, 2, 3, 3, 3, 0]);
+}
+
+/// A small diffuser with a local scene encoder for the rope (untrained: its chains still
+/// depend on its scene feature), trained two steps on rope trajectories in a scene of the
+/// table alone.
+fn scene_diffuser(task: &RopeTask) -> Arc<subdiff_diffusion::SubgoalDiffuser> {
+    use subdiff_dataset::{Dataset, DatasetMeta, Trajectory};
+    use subdiff_diffusion::{
+        CloudSpec, DiffuserConfig, DiffusionTrainer, LocalScene, SceneConfig, TrainConfig,
+        UnetConfig,
+    };
+    let start = episode(task, 0).goal_path;
+    let d = start[0].len();
+    let meta = DatasetMeta {
+        task: "rope".into(),
+        timestep: 0.02,
+        substeps: 1,
+        seed: 0,
+        keypoint_names: (0..d / 3).map(|i| format!("k{i}")).collect(),
+        model: None,
+    };
+    let horizon = 16;
+    let mut dataset = Dataset::new(meta, horizon, 1).unwrap();
+    for id in 0..2u64 {
+        dataset
+            .push(&Trajectory {
+                id,
+                keypoints: start[..=horizon].iter().flatten().copied().collect(),
+                gripper: vec![0.0; (horizon + 1) * 3],
+                actions: vec![0.0; horizon * 3],
+                obstacles: episode(task, 0).scene.shapes().to_vec(),
+            })
+            .unwrap();
+    }
+    let scene = SceneConfig {
+        global: None,
+        local: Some(LocalScene::over(CloudSpec::chain(d / 3, 3))),
+    };
+    let config = TrainConfig {
+        model: DiffuserConfig {
+            unet: UnetConfig {
+                state_dim: d,
+                global_dim: 2 * d + scene.feature(),
+                dim: 8,
+                dim_mults: vec![1, 2],
+                groups: 4,
+                ..UnetConfig::default()
+            },
+            scene,
+            hierarchy: vec![2, 3, 5],
+            ..DiffuserConfig::default()
+        },
+        batch_size: 2,
+        ..TrainConfig::default()
+    };
+    let mut trainer = DiffusionTrainer::new(&config, &dataset, vec![0, 1], &Device::Cpu).unwrap();
+    trainer.step().unwrap();
+    Arc::new(trainer.ema_model().unwrap())
+}
+
+#[test]
+fn a_scene_conditioned_diffuser_sees_the_episodes_scene() {
+    use subdiff_diffusion::{Sampler, SceneContext};
+    use subdiff_planner::DiffuserSampler;
+    let task = RopeTask::new().unwrap();
+    let model = scene_diffuser(&task);
+    // d̂ of 100 steps a metre against H = 6: the loop goes to the finest level.
+    let generator = || {
+        SubgoalGenerator::new(
+            Box::new(DiffuserSampler::new(model.clone(), Sampler::Ddim(4))),
+            Arc::new(Proportional(100.0)),
+            GeneratorConfig::default(),
+            6.0,
+        )
+        .unwrap()
+    };
+    let mut source = GeneratorSource::new(generator(), 0.0);
+    let table = episode(&task, 0);
+    let mut raised = table.clone();
+    // The same episode with the table 5 cm higher: another scene.
+    let shapes = table.scene.shapes().iter().map(|s| match s {
+        subdiff_sdf::Shape::Plane { normal, offset } => subdiff_sdf::Shape::Plane {
+            normal: *normal,
+            offset: offset + 0.05,
+        },
+        other => other.clone(),
+    });
+    raised.scene = subdiff_sdf::Scene::new(shapes.collect()).unwrap();
+    assert_ne!(raised.scene, table.scene);
+    let observed = &table.goal_path[0];
+    let chain = |source: &mut GeneratorSource, episode: &Episode| {
+        source.reset(episode).unwrap();
+        source.generate(observed, 3).unwrap().chain
+    };
+    let (on_table, on_raised) = (chain(&mut source, &table), chain(&mut source, &raised));
+    assert_ne!(on_table, on_raised);
+    // What the generator makes with the scene given by hand, after its own reset.
+    let context: Option<SceneContext> = generator().scene_context(&table.scene).unwrap();
+    assert!(context.is_some());
+    let to_f32 = |s: &[f64]| s.iter().map(|&v| v as f32).collect::<Vec<_>>();
+    let direct = generator()
+        .generate(&to_f32(observed), &to_f32(&table.goal), context.as_ref(), 3)
+        .unwrap();
+    let direct: Vec<Vec<f64>> = direct.chain[1..direct.chain.len() - 1]
+        .iter()
+        .map(|s| s.iter().map(|&v| f64::from(v)).collect())
+        .collect();
+    assert_eq!(direct, on_table[..on_table.len() - 1]);
 }

@@ -53,12 +53,12 @@ fn every_stored_goal_is_a_closed_notebook_on_the_table_reached_by_its_script() {
 #[test]
 fn each_seed_places_the_obstacles_clear_of_the_notebook_and_the_table() {
     let task = NotebookTask::new().unwrap();
-    let (_, first) = task.reset(1).unwrap();
-    let (_, second) = task.reset(2).unwrap();
+    let scene = |seed| task.start(seed).unwrap().scene().unwrap();
+    let (first, second) = (scene(1), scene(2));
     let kinds: Vec<_> = first.shapes().iter().map(|s| s.kind()).collect();
     assert_eq!(kinds, ["plane", "box", "box", "box", "box"]); // floor, table, three obstacles
     assert_ne!(first, second);
-    assert_eq!(first, task.reset(1).unwrap().1);
+    assert_eq!(first, scene(1));
     for scene in [&first, &second] {
         // The notebook's footprint and the table's top are free.
         for p in [
@@ -73,6 +73,95 @@ fn each_seed_places_the_obstacles_clear_of_the_notebook_and_the_table() {
     // The floor, the table and the three obstacles: every solid of the scene.
     assert_eq!(task.max_obstacles(), 5);
     assert_eq!(first.shapes().len(), task.max_obstacles());
+}
+
+/// The obstacles' centres (x, y) of a scene: its boxes below the table's top but the table.
+fn obstacle_centres(scene: &subdiff_sdf::Scene) -> Vec<[f64; 2]> {
+    scene
+        .shapes()
+        .iter()
+        .filter_map(|s| match s {
+            subdiff_sdf::Shape::Box { pose, half_extents } if half_extents[0] < 0.1 => {
+                Some([pose.position[0], pose.position[1]])
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn collection_places_obstacles_anywhere_in_front_of_the_table_the_way_included() {
+    let task = NotebookTask::new().unwrap();
+    let mut in_the_way = 0;
+    for seed in 0..40 {
+        let (_, scene) = task.reset(seed).unwrap();
+        let centres = obstacle_centres(&scene);
+        assert_eq!(centres.len(), 3, "seed {seed}");
+        for c in &centres {
+            assert!(
+                (-0.45..=0.29).contains(&c[0]) && c[1].abs() <= 0.45,
+                "{c:?}"
+            );
+        }
+        // Between the notebook's floor start and the table.
+        in_the_way += centres
+            .iter()
+            .filter(|c| (0.1..=0.29).contains(&c[0]) && c[1].abs() < 0.2)
+            .count();
+        // The table's top stays free.
+        assert!(scene.distance([0.55, 0.0, 0.32]) > 0.0);
+    }
+    assert!(
+        in_the_way >= 3,
+        "{in_the_way} obstacles in the way in 40 scenes"
+    );
+}
+
+#[test]
+fn the_obstacle_sets_are_their_rules_output_a_wall_in_the_way_cleared_by_the_script() {
+    let task = NotebookTask::new().unwrap();
+    let plain = TestSet::read(task.test_set_path(), &task).unwrap();
+    for (validation, count) in [(false, 10), (true, 5)] {
+        let stored = TestSet::read(task.obstacle_set_path(validation), &task).unwrap();
+        let generated = task.generate_obstacle_pairs(validation).unwrap();
+        assert_eq!((stored.pairs.len(), generated.len()), (count, count));
+        for (g, s) in generated.iter().zip(&stored.pairs) {
+            assert_eq!(
+                (&g.name, g.seed, &g.start, &g.goal_script, &g.obstacles),
+                (&s.name, s.seed, &s.start, &s.goal_script, &s.obstacles)
+            );
+            assert!(distance_cm(&g.goal, &s.goal) < 1.0, "{}", g.name);
+            assert!(plain.pairs.iter().all(|p| p.seed != s.seed));
+            let episode = task.episode(s).unwrap();
+            let centres = obstacle_centres(&episode.scene);
+            let wall = centres
+                .iter()
+                .filter(|c| (0.2..=0.29).contains(&c[0]) && c[1].abs() <= 0.17)
+                .count();
+            assert_eq!(wall, 2, "{}: {centres:?}", s.name);
+            // The script's own path passes every check, clearance included.
+            let mut sim = Simulator::new(task.model()).unwrap();
+            sim.restore(&episode.start).unwrap();
+            let mut path = vec![sim.observe().gripper];
+            let controls = s
+                .goal_script
+                .controls(path[0], task.model().control().max_delta, 350)
+                .unwrap();
+            for u in controls {
+                sim.step(u).unwrap();
+                path.push(sim.observe().gripper);
+            }
+            let outcome = task.outcome(&sim, &path, &episode.scene).unwrap();
+            assert!(outcome.success(), "{}: {outcome:?}", s.name);
+        }
+    }
+    // The two sets are apart.
+    let test = task.generate_obstacle_pairs(false).unwrap();
+    let validation = task.generate_obstacle_pairs(true).unwrap();
+    assert!(
+        test.iter()
+            .all(|t| validation.iter().all(|v| v.seed != t.seed))
+    );
 }
 
 #[test]
