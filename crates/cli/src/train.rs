@@ -268,8 +268,15 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         e.recall
     );
 
+    let scene = &diffusion.model.scene;
+    let encoders = match (&scene.global, &scene.local) {
+        (None, None) => "none",
+        (Some(_), None) => "global",
+        (None, Some(_)) => "local",
+        (Some(_), Some(_)) => "global and local",
+    };
     say!(
-        "subgoal diffuser: {} parameters, hierarchy {:?}, {} steps of {} chains",
+        "subgoal diffuser: {} parameters, hierarchy {:?}, scene features: {encoders}, {} steps of {} chains",
         diffuser.model().unet().params().count(),
         diffusion.model.hierarchy,
         diffusion.steps,

@@ -136,6 +136,29 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
     let run = with_config(&other);
     assert!(!run.status.success());
     assert!(text(&run).contains("another config"), "{}", text(&run));
+    // The scene encoders: a run of its own, with the task's grid and cloud; the plain run
+    // does not resume as one.
+    let mut with_scene = train.to_vec();
+    with_scene.extend(["--scene", "local"]);
+    let run = subdiff(&with_scene, dir.path());
+    assert!(text(&run).contains("another config"), "{}", text(&run));
+    let scene_dir = path("run-scene");
+    with_scene[8] = &scene_dir;
+    with_scene[10] = "both";
+    let run = subdiff(&with_scene, dir.path());
+    assert!(run.status.success(), "{}", text(&run));
+    assert!(
+        text(&run).contains("scene features: global and local"),
+        "{}",
+        text(&run)
+    );
+    let saved =
+        std::fs::read_to_string(dir.path().join("run-scene/diffuser/checkpoint.toml")).unwrap();
+    assert!(
+        saved.contains("[config.model.scene.global.volume]")
+            && saved.contains("[config.model.scene.local.cloud]"),
+        "{saved}"
+    );
 
     // Subgoal quality on held-out trajectories, and one clear error for a run that is not
     // there.
@@ -160,6 +183,8 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
         ];
         subdiff(&args, dir.path())
     };
+    let run = sample(&scene_dir);
+    assert!(run.status.success(), "{}", text(&run));
     let run = sample(&run_dir);
     assert!(run.status.success(), "{}", text(&run));
     assert!(text(&run).contains("straight line"), "{}", text(&run));

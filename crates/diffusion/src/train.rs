@@ -125,7 +125,8 @@ pub struct DiffusionTrainer<'a> {
     origin: Origin,
     ids: Vec<usize>,
     /// The global encoder's input per trajectory, computed when first drawn (a volume is
-    /// fixed; only the encoder's weights change).
+    /// fixed; only the encoder's weights change) and kept: 4 bytes a grid node, about 60 KB a
+    /// trajectory on the notebook's default grid (32 × 25 × 19).
     volumes: HashMap<usize, SceneVolume>,
 }
 
