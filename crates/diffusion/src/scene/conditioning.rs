@@ -14,7 +14,18 @@ use super::pointnet::{PointNet, PointNetConfig};
 use super::volume::{SceneVolume, VolumeSpec};
 use crate::error::{DiffusionError, Result};
 
-/// The scene features the diffuser is conditioned on; none by default.
+/// The scene features the diffuser is conditioned on; none by default. In a training config
+/// (`subdiff train --scene both` writes the same for the notebook from its workspace and
+/// surface):
+///
+/// ```toml
+/// [diffusion.model.scene.global.volume]   # the 3-D CNN's grid, over the workspace
+/// min = [-0.45, -0.45, 0.005]
+/// max = [0.75, 0.45, 0.7]
+///
+/// [diffusion.model.scene.local.cloud]     # PointNet++'s cloud, from the keypoints
+/// quads = [[0, 1, 2, 3], [5, 6, 7, 8]]
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SceneConfig {
