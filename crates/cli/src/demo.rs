@@ -96,6 +96,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         args.method.name(),
         &[0],
         std::slice::from_ref(&record),
+        &[],
     )?;
     episode_plot::write(&out.join("episode.svg"), &record)?;
     say!(

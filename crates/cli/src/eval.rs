@@ -144,7 +144,14 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             slots.len()
         );
     }
+    // Measures against the obstacles alone (not the floor or the table), per pair.
+    let obstacles = set
+        .pairs
+        .iter()
+        .map(|pair| Ok((pair.name.as_str(), task.obstacles(pair)?)))
+        .collect::<Result<std::collections::HashMap<_, _>>>()?;
     let mut records = Vec::new();
+    let mut measures = Vec::new();
     for (seed, pair, mut slot) in slots {
         bar.set_message(format!("{} seed {seed}", pair.name));
         let before = bar.position();
@@ -184,9 +191,18 @@ pub fn run(args: &EvalArgs) -> Result<()> {
                 format!("; failed: {}", failed.join(", "))
             }
         });
+        let measured = record.obstacle_measures(&obstacles[pair.name.as_str()]);
+        let against = measured.map_or(String::new(), |m| {
+            format!(
+                "; obstacle clearance {:.2} cm, subgoal keypoints inside {} of {}",
+                100.0 * m.gripper_clearance,
+                m.subgoal_keypoints_inside,
+                m.subgoal_keypoints
+            )
+        });
         bar.suspend(|| {
                 say!(
-                    "{:>16} seed {seed}: min distance {:5.2} cm (final {:5.2} cm; {:.1} s generating, {:.1} s planning){checks}{origin}",
+                    "{:>16} seed {seed}: min distance {:5.2} cm (final {:5.2} cm; {:.1} s generating, {:.1} s planning){checks}{against}{origin}",
                     record.name,
                     record.min_distance_cm(),
                     record.distances_cm.last().unwrap_or(&f64::NAN),
@@ -195,10 +211,18 @@ pub fn run(args: &EvalArgs) -> Result<()> {
                 )
             });
         records.push(record);
+        measures.push(measured);
     }
     bar.finish_and_clear();
-    let (mean, std) = report::write(&out, task.name(), planner.name(), &args.seeds, &records)
-        .with_context(|| format!("writing {}", out.display()))?;
+    let (mean, std) = report::write(
+        &out,
+        task.name(),
+        planner.name(),
+        &args.seeds,
+        &records,
+        &measures,
+    )
+    .with_context(|| format!("writing {}", out.display()))?;
     say!(
         "{} on {}: {mean:.2} ± {std:.2} cm over {} pairs × {} seeds (minimum distance to the goal, as in Table 1)",
         planner.name(),
@@ -213,6 +237,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     if !outcomes.is_empty() {
         let successes = outcomes.iter().filter(|&&s| s).count();
         say!("task success: {successes} of {} episodes", outcomes.len());
+    }
+    if let Some(summary) = report::ObstacleSummary::of(&measures) {
+        say!("{summary}");
     }
     say!(
         "wrote {}/{{results.json,distances.csv,plot.svg}}",

@@ -7,8 +7,8 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use plotters::prelude::*;
 use serde::Serialize;
-use subdiff_tasks::EpisodeRecord;
 use subdiff_tasks::metric::mean_std;
+use subdiff_tasks::{EpisodeRecord, ObstacleMeasures};
 
 use crate::fonts::{self, SANS};
 
@@ -33,6 +33,9 @@ struct PairResult<'a> {
     planning_seconds: f64,
     final_keypoints: &'a [f64],
     goal: &'a [f64],
+    /// Against the obstacles alone, each seed's episode (empty without obstacles).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    obstacles: Vec<ObstacleMeasures>,
 }
 
 #[derive(Serialize)]
@@ -46,21 +49,87 @@ struct Results<'a> {
     seeds: &'a [u64],
     /// For each seed, the mean over pairs.
     per_seed_mean_cm: Vec<f64>,
+    /// Against the obstacles alone, over every episode (absent without obstacles).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    obstacles: Option<ObstacleSummary>,
     pairs: Vec<PairResult<'a>>,
 }
 
+/// An evaluation's episodes against their obstacles alone (not the floor or the table).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ObstacleSummary {
+    /// Episodes whose gripper entered an obstacle.
+    pub gripper_inside: usize,
+    /// Episodes measured.
+    pub episodes: usize,
+    /// The gripper's smallest clearance to an obstacle over the episodes, metres.
+    pub smallest_clearance: f64,
+    /// Generated subgoal keypoints inside an obstacle, over the episodes.
+    pub subgoal_keypoints_inside: usize,
+    /// Generated subgoal keypoints, over the episodes.
+    pub subgoal_keypoints: usize,
+}
+
+impl ObstacleSummary {
+    /// The summary of the episodes that have measures; `None` if none has.
+    pub fn of(measures: &[Option<ObstacleMeasures>]) -> Option<Self> {
+        let measured: Vec<&ObstacleMeasures> = measures.iter().flatten().collect();
+        (!measured.is_empty()).then(|| Self {
+            gripper_inside: measured
+                .iter()
+                .filter(|m| m.gripper_clearance < 0.0)
+                .count(),
+            episodes: measured.len(),
+            smallest_clearance: measured
+                .iter()
+                .map(|m| m.gripper_clearance)
+                .fold(f64::INFINITY, f64::min),
+            subgoal_keypoints_inside: measured.iter().map(|m| m.subgoal_keypoints_inside).sum(),
+            subgoal_keypoints: measured.iter().map(|m| m.subgoal_keypoints).sum(),
+        })
+    }
+}
+
+impl std::fmt::Display for ObstacleSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "against the obstacles alone: the gripper entered one in {} of {} episodes \
+             (smallest clearance {:.2} cm); subgoal keypoints inside one: {} of {}",
+            self.gripper_inside,
+            self.episodes,
+            100.0 * self.smallest_clearance,
+            self.subgoal_keypoints_inside,
+            self.subgoal_keypoints
+        )?;
+        if self.subgoal_keypoints > 0 {
+            let share = self.subgoal_keypoints_inside as f64 / self.subgoal_keypoints as f64;
+            write!(f, " ({:.2}%)", 100.0 * share)?;
+        }
+        Ok(())
+    }
+}
+
 /// Writes the three files into `out` (created if needed), each atomically. `records` holds,
-/// for each seed of `seeds` in turn, one episode per pair (in the same pair order); the CSV
-/// and the plot show the first seed's. Returns Table 1's mean ± std (cm) over the pairs of
-/// their per-pair mean over seeds.
+/// for each seed of `seeds` in turn, one episode per pair (in the same pair order), and
+/// `obstacles` each one's measures against its obstacles (or is empty); the CSV and the plot
+/// show the first seed's. Returns Table 1's mean ± std (cm) over the pairs of their per-pair
+/// mean over seeds.
 pub fn write(
     out: &Path,
     task: &str,
     method: &str,
     seeds: &[u64],
     all: &[EpisodeRecord],
+    obstacles: &[Option<ObstacleMeasures>],
 ) -> Result<(f64, f64)> {
     anyhow::ensure!(!all.is_empty(), "no episodes to report");
+    anyhow::ensure!(
+        obstacles.is_empty() || obstacles.len() == all.len(),
+        "{} obstacle measures for {} episodes",
+        obstacles.len(),
+        all.len()
+    );
     std::fs::create_dir_all(out)?;
     let per_pair = (all.len() / seeds.len().max(1)).max(1);
     let per_seed: Vec<&[EpisodeRecord]> = all.chunks(per_pair).collect();
@@ -102,6 +171,9 @@ pub fn write(
             planning_seconds: r.planning_time.as_secs_f64(),
             final_keypoints: &r.final_keypoints,
             goal: &r.goal,
+            obstacles: (0..per_seed.len())
+                .filter_map(|seed| *obstacles.get(seed * per_pair + p)?)
+                .collect(),
         })
         .collect();
     let results = Results {
@@ -111,6 +183,7 @@ pub fn write(
         std_cm,
         seeds,
         per_seed_mean_cm,
+        obstacles: ObstacleSummary::of(obstacles),
         pairs,
     };
     atomic_write(

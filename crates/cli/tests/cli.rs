@@ -301,6 +301,45 @@ fn eval_writes_its_reports_and_bad_input_is_one_clear_error() {
     assert_eq!(csv.lines().count(), 1 + 4); // header, start and 3 steps
     let plot = std::fs::read_to_string(dir.path().join("eval/plot.svg")).unwrap();
     assert!(plot.contains("goal (top view)") && plot.contains("final keypoints"));
+    // The rope has no obstacles to measure against.
+    let results: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("eval/results.json")).unwrap())
+            .unwrap();
+    assert!(results.get("obstacles").is_none() && results["pairs"][0].get("obstacles").is_none());
+
+    // The notebook's are measured alone: its gripper starts clear of them, and MPPI plans no
+    // subgoals.
+    let boxes = dir.path().join("boxes").display().to_string();
+    let pairs = subdiff_tasks::assets_dir().join("testsets/notebook-obstacles.toml");
+    let run = subdiff(
+        &[
+            "eval",
+            "--task",
+            "notebook",
+            "--pairs",
+            &pairs.display().to_string(),
+            "--only",
+            "obstacles-7",
+            "--steps",
+            "2",
+            "--out",
+            &boxes,
+        ],
+        dir.path(),
+    );
+    assert!(run.status.success(), "{}", text(&run));
+    assert!(
+        text(&run).contains("against the obstacles alone: the gripper entered one in 0 of 1"),
+        "{}",
+        text(&run)
+    );
+    let results: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("boxes/results.json")).unwrap())
+            .unwrap();
+    let measured = &results["pairs"][0]["obstacles"][0];
+    assert!(measured["gripper_clearance"].as_f64().unwrap() > 0.03);
+    assert_eq!(measured["subgoal_keypoints"], 0);
+    assert_eq!(results["obstacles"]["episodes"], 1);
 
     // A closed standard output ends the output, never the evaluation.
     let piped = dir.path().join("piped").display().to_string();

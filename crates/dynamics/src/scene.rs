@@ -22,19 +22,34 @@ impl Model {
         let mut data = MjData::try_new(self.shared_raw())
             .map_err(|err| DynamicsError::Allocation(err.to_string()))?;
         data.kinematics();
-        solids(self, &data)
+        solids(self, &data, Solids::All)
     }
 }
 
 impl Simulator {
     /// The solids at their current poses (mocap obstacles where the task placed them).
     pub fn scene(&self) -> Result<Scene> {
-        solids(self.model(), self.raw())
+        solids(self.model(), self.raw(), Solids::All)
+    }
+
+    /// The obstacles alone: the solids of the mocap bodies a task places, at their current
+    /// poses (not the floor, the table or anything else welded to the world).
+    pub fn obstacles(&self) -> Result<Scene> {
+        solids(self.model(), self.raw(), Solids::Obstacles)
     }
 }
 
+/// Which solids a scene holds.
+#[derive(Clone, Copy, PartialEq)]
+enum Solids {
+    /// Every solid.
+    All,
+    /// Those of the placed mocap bodies.
+    Obstacles,
+}
+
 /// The solids of `data` (kinematics up to date) as a scene.
-fn solids(model: &Model, data: &Data) -> Result<Scene> {
+fn solids(model: &Model, data: &Data, which: Solids) -> Result<Scene> {
     let raw = model.raw();
     let mut shapes = Vec::new();
     for geom in 0..raw.ffi().ngeom as usize {
@@ -42,7 +57,7 @@ fn solids(model: &Model, data: &Data) -> Result<Scene> {
         let mocap = raw.body_mocapid()[body];
         let welded = raw.body_weldid()[body] == 0 && mocap < 0;
         let obstacle = mocap >= 0 && mocap as usize != model.gripper_mocap();
-        let fixed = welded || obstacle;
+        let fixed = obstacle || (welded && which == Solids::All);
         let collides = raw.geom_contype()[geom] != 0 || raw.geom_conaffinity()[geom] != 0;
         if !(fixed && collides) {
             continue;

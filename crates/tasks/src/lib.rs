@@ -46,7 +46,9 @@ pub use notebook::NotebookTask;
 pub use planner::{Generation, PlanStep, Planner, PlannerError};
 pub use random_policy::{RandomPolicyConfig, collect_trajectory};
 pub use rope::{ROPE_LENGTH, RopeTask};
-pub use runner::{EpisodeRecord, StepRecord, run_episode, run_episode_with_progress};
+pub use runner::{
+    EpisodeRecord, ObstacleMeasures, StepRecord, run_episode, run_episode_with_progress,
+};
 pub use script::{MAX_START_STEPS, REACH_MARGIN, Script};
 pub use task::{Aabb, Check, Episode, Outcome, Surface, Task, assets_dir, task_by_name};
 pub use testset::{ObstaclePose, TestPair, TestSet};

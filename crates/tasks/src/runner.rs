@@ -4,6 +4,7 @@
 use std::time::Duration;
 
 use subdiff_dynamics::Simulator;
+use subdiff_sdf::{Scene, SignedDistance};
 
 use crate::error::{Result, TaskError};
 use crate::metric::distance_cm;
@@ -62,6 +63,48 @@ impl EpisodeRecord {
             .iter()
             .filter_map(|s| s.generation.as_ref().map(|g| g.seconds))
             .fold(0.0, |total, s| total + s) // (an empty `sum` of f64 is −0.0)
+    }
+}
+
+/// An episode against its obstacles alone (not the floor or the table): how close the gripper
+/// came and how many generated subgoal keypoints lie inside one.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ObstacleMeasures {
+    /// The gripper's smallest signed distance to an obstacle along its path, metres
+    /// (negative: it entered one).
+    pub gripper_clearance: f64,
+    /// Keypoints of every generated chain inside an obstacle (signed distance below 0).
+    pub subgoal_keypoints_inside: usize,
+    /// Keypoints of every generated chain.
+    pub subgoal_keypoints: usize,
+}
+
+impl EpisodeRecord {
+    /// The episode's [`ObstacleMeasures`] against `obstacles`; `None` if there are none.
+    pub fn obstacle_measures(&self, obstacles: &Scene) -> Option<ObstacleMeasures> {
+        if obstacles.shapes().is_empty() {
+            return None;
+        }
+        let gripper_clearance = self
+            .gripper
+            .iter()
+            .map(|&p| obstacles.distance(p))
+            .fold(f64::INFINITY, f64::min);
+        let keypoints: Vec<[f64; 3]> = self
+            .steps
+            .iter()
+            .filter_map(|s| s.generation.as_ref())
+            .flat_map(|g| &g.chain)
+            .flat_map(|state| state.chunks_exact(3).map(|k| [k[0], k[1], k[2]]))
+            .collect();
+        Some(ObstacleMeasures {
+            gripper_clearance,
+            subgoal_keypoints_inside: keypoints
+                .iter()
+                .filter(|&&k| obstacles.distance(k) < 0.0)
+                .count(),
+            subgoal_keypoints: keypoints.len(),
+        })
     }
 }
 

@@ -206,8 +206,7 @@ pub trait Task: Send + Sync {
     /// played from the initial state, then its goal script from there to record the goal
     /// path.
     fn episode(&self, pair: &TestPair) -> Result<Episode> {
-        let mut sim = self.start(pair.seed)?;
-        pair.place_obstacles(&mut sim)?;
+        let mut sim = self.placed(pair)?;
         pair.start.play(&pair.name, &mut sim, MAX_START_STEPS)?;
         let (start, scene) = (sim.state(), sim.scene()?);
         let mut goal_path = vec![sim.observe().stacked_keypoints()];
@@ -234,6 +233,20 @@ pub trait Task: Send + Sync {
             scene,
             goal_path,
         })
+    }
+
+    /// The obstacles of a test pair's episodes alone (the solids the task places, not the
+    /// floor or the table), for measures against them ([`crate::ObstacleMeasures`]).
+    fn obstacles(&self, pair: &TestPair) -> Result<Scene> {
+        Ok(self.placed(pair)?.obstacles()?)
+    }
+
+    /// A fresh simulation for a test pair: its seed's start with the pair's obstacles placed
+    /// (if it fixes them).
+    fn placed(&self, pair: &TestPair) -> Result<Simulator> {
+        let mut sim = self.start(pair.seed)?;
+        pair.place_obstacles(&mut sim)?;
+        Ok(sim)
     }
 
     /// The default test set's path, `assets/testsets/<name>.toml`.

@@ -78,6 +78,11 @@ fn placed_mocap_obstacles_join_the_scene_where_they_stand() {
     // Turned about z, the post is still 0.1 from its centre along x and y.
     assert!((scene.distance([1.3, 0.0, 0.2]) - 0.2).abs() < 1e-9);
     assert!(scene.distance([1.0, 0.0, 0.2]) < 0.0);
+    // The obstacles alone: the post, not the plane or the plate.
+    let obstacles = sim.obstacles().unwrap();
+    assert_eq!(obstacles.shapes().len(), 1);
+    assert!((obstacles.distance([1.3, 0.0, 0.2]) - 0.2).abs() < 1e-9);
+    assert!(obstacles.distance([0.0, 0.0, 0.5]) > 0.5);
     // The placement is part of the physics state.
     let state = sim.state();
     let mut other = subdiff_dynamics::Simulator::new(&model).unwrap();

@@ -153,6 +153,14 @@ fn the_obstacle_sets_are_their_rules_output_a_wall_in_the_way_cleared_by_the_scr
             }
             let outcome = task.outcome(&sim, &path, &episode.scene).unwrap();
             assert!(outcome.success(), "{}: {outcome:?}", s.name);
+            // The obstacles alone are the three boxes, and the script clears them by 3 cm.
+            let obstacles = task.obstacles(s).unwrap();
+            assert_eq!(obstacles.shapes().len(), 3);
+            let clearance = path
+                .iter()
+                .map(|&p| obstacles.distance(p))
+                .fold(f64::INFINITY, f64::min);
+            assert!(clearance >= 0.03, "{}: {clearance}", s.name);
         }
     }
     // The two sets are apart.

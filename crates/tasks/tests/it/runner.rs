@@ -126,3 +126,63 @@ fn a_failing_planner_is_an_error_naming_it_and_the_step() {
     let err = run_episode(&task, &mut Broken, &episode, Some(10)).unwrap_err();
     assert_eq!(err.to_string(), "planner broken at step 3: out of ideas");
 }
+
+#[test]
+fn obstacle_measures_count_against_the_obstacles_alone() {
+    use subdiff_sdf::{Pose, Scene, Shape};
+    use subdiff_tasks::{EpisodeRecord, Generation, ObstacleMeasures, StepRecord};
+    // A 0.2 m cube centred at (1, 0, 0.1).
+    let cube = Scene::new(vec![Shape::Box {
+        pose: Pose::at([1.0, 0.0, 0.1]),
+        half_extents: [0.1; 3],
+    }])
+    .unwrap();
+    let generation = |chain: Vec<Vec<f64>>| StepRecord {
+        subgoals: chain.len(),
+        generation: Some(Generation {
+            chain,
+            level: 1,
+            max_distance: 0.0,
+            seconds: 0.0,
+        }),
+        seconds: 0.0,
+    };
+    let record = EpisodeRecord {
+        name: "through".into(),
+        distances_cm: vec![1.0; 3],
+        // The gripper passes 3 cm into the cube's top face.
+        gripper: vec![[0.0, 0.0, 0.5], [1.0, 0.0, 0.17], [2.0, 0.0, 0.5]],
+        start_keypoints: Vec::new(),
+        final_keypoints: Vec::new(),
+        goal: Vec::new(),
+        planning_time: Duration::ZERO,
+        steps: vec![
+            // Two keypoints of four inside (one in the centre, one just inside a face).
+            generation(vec![vec![1.0, 0.0, 0.1, 0.0, 0.0, 0.0]]),
+            StepRecord {
+                subgoals: 1,
+                generation: None,
+                seconds: 0.0,
+            },
+            generation(vec![vec![1.09, 0.0, 0.1, 1.0, 0.0, 0.25]]),
+        ],
+        outcome: None,
+    };
+    let measures = record.obstacle_measures(&cube).unwrap();
+    assert!((measures.gripper_clearance + 0.03).abs() < 1e-12);
+    assert_eq!(
+        (
+            measures.subgoal_keypoints_inside,
+            measures.subgoal_keypoints
+        ),
+        (2, 4)
+    );
+    assert_eq!(
+        record.obstacle_measures(&Scene::default()),
+        None::<ObstacleMeasures>
+    );
+    // The rope's scene has no obstacles: the table alone.
+    let task = RopeTask::new().unwrap();
+    let set = TestSet::read(task.test_set_path(), &task).unwrap();
+    assert!(task.obstacles(&set.pairs[0]).unwrap().shapes().is_empty());
+}
