@@ -32,6 +32,8 @@ Commands of the `subdiff` binary (setup, then its release build; `cargo xtask <c
   export            export a training run's models for inference
   migrate           record the task and model fingerprint in checkpoints saved without them
   eval              run a method on a task's test pairs and report the paper's metric
+  table             the paper's Table 1: methods × tasks × test sets × seeds (or a shard),
+                    rows kept in results/table/, table.md rebuilt from them
   testset           regenerate a task's test pairs by simulation
 
 Paths given to a command resolve against the folder you run it from; default paths against
@@ -45,9 +47,9 @@ Environment:
 ";
 
 /// The `subdiff` binary's commands (run through its release build).
-const SUBDIFF_COMMANDS: [&str; 10] = [
+const SUBDIFF_COMMANDS: [&str; 11] = [
     "demo", "collect", "merge", "coverage", "train", "sample", "export", "migrate", "eval",
-    "testset",
+    "table", "testset",
 ];
 
 fn main() {

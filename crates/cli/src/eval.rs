@@ -6,8 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use subdiff_planner::{Method, Models, PlannerConfig};
-use subdiff_tasks::{Task, TestSet, run_episode_with_progress, task_by_name};
+use subdiff_tasks::{Task, TestSet, task_by_name};
 
+use crate::episodes::{self, Episodes};
 use crate::kept::Keeper;
 use crate::runs::runs;
 use crate::{origin, report};
@@ -107,17 +108,11 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         .models
         .clone()
         .unwrap_or_else(|| shipped_models(task.name()));
-    let models = load_models(&models_dir, args.method, task.as_ref())?;
-    let mut planner = args
-        .method
-        .planner(task.model(), &config, &models, args.threads)?;
     let steps = args.steps.unwrap_or(task.episode_limit());
-    let episodes_total = set.pairs.len() * args.seeds.len();
-    let bar = steps_bar((episodes_total * steps) as u64);
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| runs(&format!("eval/{}-{}", task.name(), planner.name())));
+        .unwrap_or_else(|| runs(&format!("eval/{}-{}", task.name(), args.method.name())));
     // Each finished episode is kept in `<out>/episodes/` under the key of all that decides
     // it, so that an interrupted (or repeated) evaluation recomputes only what would change.
     let keeper = Keeper::new(
@@ -127,11 +122,20 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         &config,
         &models_dir,
     )?;
+    let mut episodes = Episodes::new(
+        task.as_ref(),
+        args.method,
+        &config,
+        &models_dir,
+        args.threads,
+        keeper,
+        steps,
+    )?;
     let slots: Vec<_> = args
         .seeds
         .iter()
         .flat_map(|&seed| set.pairs.iter().map(move |pair| (seed, pair)))
-        .map(|(seed, pair)| (seed, pair, keeper.slot(pair, seed, steps)))
+        .map(|(seed, pair)| (seed, pair, episodes.slot(pair, seed)))
         .collect();
     let kept = slots
         .iter()
@@ -140,7 +144,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     if kept > 0 {
         say!(
             "resuming from {}: {kept} of {} episodes kept (same method, config, models, pair, seed and length)",
-            keeper.dir().display(),
+            episodes.kept_dir().display(),
             slots.len()
         );
     }
@@ -150,82 +154,24 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         .iter()
         .map(|pair| Ok((pair.name.as_str(), task.obstacles(pair)?)))
         .collect::<Result<std::collections::HashMap<_, _>>>()?;
+    let bar = steps_bar((slots.len() * steps) as u64);
     let mut records = Vec::new();
     let mut measures = Vec::new();
-    for (seed, pair, mut slot) in slots {
+    for (seed, pair, slot) in slots {
         bar.set_message(format!("{} seed {seed}", pair.name));
-        let before = bar.position();
-        let (record, origin) = match slot.kept.take() {
-            Some(record) => (record, " (kept)"),
-            None => {
-                let mut episode = task.episode(pair)?;
-                episode.seed = episode.seed.wrapping_add(seed);
-                let mut step_done = |done: usize, distance: f64| {
-                    bar.set_position(before + done as u64);
-                    bar.set_message(format!("{} seed {seed}, {distance:.1} cm", pair.name));
-                };
-                let record = run_episode_with_progress(
-                    task.as_ref(),
-                    planner.as_mut(),
-                    &episode,
-                    Some(steps),
-                    &mut step_done,
-                )
-                .with_context(|| format!("pair `{}`", pair.name))?;
-                keeper.keep(&slot, &record)?;
-                (record, "")
-            }
-        };
-        bar.set_position(before + steps as u64);
-        // `println` through the bar, so that lines show without a terminal too.
-        let checks = record.outcome.as_ref().map_or(String::new(), |outcome| {
-            let failed: Vec<String> = outcome
-                .checks
-                .iter()
-                .filter(|c| !c.passed)
-                .map(|c| format!("{} = {:.3}", c.name, c.value))
-                .collect();
-            if failed.is_empty() {
-                "; success".into()
-            } else {
-                format!("; failed: {}", failed.join(", "))
-            }
-        });
+        let (record, kept) = episodes.get(slot, pair, seed, &bar)?;
         let measured = record.obstacle_measures(&obstacles[pair.name.as_str()]);
-        let against = measured.map_or(String::new(), |m| {
-            format!(
-                "; obstacle clearance {:.2} cm, subgoal keypoints inside {} of {}",
-                100.0 * m.gripper_clearance,
-                m.subgoal_keypoints_inside,
-                m.subgoal_keypoints
-            )
-        });
-        bar.suspend(|| {
-                say!(
-                    "{:>16} seed {seed}: min distance {:5.2} cm (final {:5.2} cm; {:.1} s generating, {:.1} s planning){checks}{against}{origin}",
-                    record.name,
-                    record.min_distance_cm(),
-                    record.distances_cm.last().unwrap_or(&f64::NAN),
-                    record.generation_seconds(),
-                    record.planning_time.as_secs_f64(),
-                )
-            });
+        // `println` through the bar, so that lines show without a terminal too.
+        bar.suspend(|| say!("{}", episodes::line(&record, seed, measured, kept)));
         records.push(record);
         measures.push(measured);
     }
     bar.finish_and_clear();
-    let (mean, std) = report::write(
-        &out,
-        task.name(),
-        planner.name(),
-        &args.seeds,
-        &records,
-        &measures,
-    )
-    .with_context(|| format!("writing {}", out.display()))?;
+    let name = episodes.planner_name().to_string();
+    let (mean, std) = report::write(&out, task.name(), &name, &args.seeds, &records, &measures)
+        .with_context(|| format!("writing {}", out.display()))?;
     say!(
-        "{} on {}: {mean:.2} ± {std:.2} cm over {} pairs × {} seeds (minimum distance to the goal, as in Table 1)",
-        planner.name(),
+        "{name} on {}: {mean:.2} ± {std:.2} cm over {} pairs × {} seeds (minimum distance to the goal, as in Table 1)",
         task.name(),
         set.pairs.len(),
         args.seeds.len()

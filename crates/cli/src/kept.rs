@@ -47,6 +47,13 @@ pub struct Slot {
     pub kept: Option<EpisodeRecord>,
 }
 
+impl Slot {
+    /// The key of all that decides its episode.
+    pub fn key(&self) -> &str {
+        &self.key
+    }
+}
+
 /// The kept episodes of an evaluation folder.
 pub struct Keeper {
     dir: PathBuf,

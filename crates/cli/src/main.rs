@@ -8,6 +8,7 @@ mod collect;
 mod curve;
 mod demo;
 mod episode_plot;
+mod episodes;
 mod eval;
 mod export;
 mod fonts;
@@ -17,6 +18,7 @@ mod origin;
 mod report;
 mod runs;
 mod sample;
+mod table;
 mod testset;
 mod threads;
 mod train;
@@ -51,6 +53,8 @@ enum Command {
     Sample(sample::SampleArgs),
     /// Train the reachability model and the subgoal diffuser on a dataset (resumes a run).
     Train(train::TrainArgs),
+    /// The paper's Table 1: methods × tasks × test sets × seeds, rows kept, table.md rebuilt.
+    Table(table::TableArgs),
     /// Regenerate a task's test pairs by simulation.
     Testset(testset::TestSetArgs),
 }
@@ -65,6 +69,7 @@ fn main() {
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Export(args) => export::run(&args),
+        Command::Table(args) => table::run(&args),
         Command::Testset(args) => testset::run(&args),
         Command::Sample(args) => sample::run(&args),
         Command::Train(args) => train::run(&args),

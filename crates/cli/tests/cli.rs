@@ -709,3 +709,150 @@ fn output_paths_are_checked_before_the_work_and_each_cause_is_said_once() {
     ]);
     assert_eq!(message.matches("No such file").count(), 1, "{message}");
 }
+
+#[test]
+fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    // The smoke test CI runs: Table 1's methods on both tasks, one pair, a few steps.
+    let quick = dir.path().join("quick");
+    let runs = dir.path().join("runs-quick");
+    let run = subdiff_with_env(
+        &["table", "--quick", "--out", &quick.display().to_string()],
+        dir.path(),
+        &[("SUBDIFF_RUNS", &runs)],
+    );
+    assert!(run.status.success(), "{}", text(&run));
+    let table = std::fs::read_to_string(quick.join("table.md")).unwrap();
+    for expected in [
+        "| Ours (Subgoal Diffuser) |",
+        "| MPPI |",
+        "2.2 ± 0.9",
+        "3.1 ± 4.0",
+    ] {
+        assert!(table.contains(expected), "{expected}: {table}");
+    }
+    assert!(quick.join("table-authored.png").exists());
+    assert!(
+        quick
+            .join("notebook/authored/subgoal-diffuser/seed0.csv")
+            .exists()
+    );
+
+    // Four units of work (two methods × two seeds) at once, and in two shards as separate
+    // processes, each with its own kept episodes: the same rows and the same table.
+    let options = [
+        "table",
+        "--tasks",
+        "rope",
+        "--only",
+        "circle,hairpin",
+        "--methods",
+        "mppi,straight-line",
+        "--seeds",
+        "0,1",
+        "--steps",
+        "2",
+        "--out",
+    ];
+    let folder = |name: &str| dir.path().join(name);
+    let with = |out: &Path, extra: &[&str]| -> Vec<String> {
+        let mut args: Vec<String> = options.iter().map(|s| s.to_string()).collect();
+        args.push(out.display().to_string());
+        args.extend(extra.iter().map(|s| s.to_string()));
+        args
+    };
+    let single = folder("single");
+    let args = with(&single, &[]);
+    let run = subdiff_with_env(
+        &args.iter().map(String::as_str).collect::<Vec<_>>(),
+        dir.path(),
+        &[("SUBDIFF_RUNS", &folder("runs-single"))],
+    );
+    assert!(run.status.success(), "{}", text(&run));
+    assert_eq!(text(&run).matches("min distance").count(), 8);
+
+    let sharded = folder("sharded");
+    let shards: Vec<_> = ["0/2", "1/2"]
+        .iter()
+        .map(|shard| {
+            Command::new(env!("CARGO_BIN_EXE_subdiff"))
+                .args(with(&sharded, &["--shard", shard]))
+                .env("SUBDIFF_RUNS", folder(&format!("runs-{}", &shard[..1])))
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for shard in shards {
+        let output = shard.wait_with_output().unwrap();
+        assert!(output.status.success(), "{}", text(&output));
+        assert!(
+            text(&output).contains("2 units of work"),
+            "{}",
+            text(&output)
+        );
+    }
+    let report = with(&sharded, &["--report-only"]);
+    let run = subdiff(
+        &report.iter().map(String::as_str).collect::<Vec<_>>(),
+        dir.path(),
+    );
+    assert!(run.status.success(), "{}", text(&run));
+    let read = |root: &Path, relative: &str| std::fs::read(root.join(relative)).unwrap();
+    for relative in [
+        "table.md",
+        "rope/authored/mppi/seed0.csv",
+        "rope/authored/mppi/seed1.csv",
+        "rope/authored/straight-line/seed0.csv",
+        "rope/authored/straight-line/seed1.csv",
+    ] {
+        assert_eq!(
+            read(&single, relative),
+            read(&sharded, relative),
+            "{relative}"
+        );
+    }
+    let table = std::fs::read_to_string(single.join("table.md")).unwrap();
+    assert!(
+        table.contains("(2 × 2)") && !table.contains("stale"),
+        "{table}"
+    );
+
+    // A rerun finds every row current and runs nothing; a longer episode makes them stale.
+    let run = subdiff_with_env(
+        &args.iter().map(String::as_str).collect::<Vec<_>>(),
+        dir.path(),
+        &[("SUBDIFF_RUNS", &folder("runs-single"))],
+    );
+    assert!(run.status.success(), "{}", text(&run));
+    assert_eq!(
+        text(&run).matches("min distance").count(),
+        0,
+        "{}",
+        text(&run)
+    );
+    let mut longer = with(&single, &["--report-only"]);
+    let steps = longer.iter().position(|a| a == "2").unwrap();
+    longer[steps] = "3".into();
+    let run = subdiff(
+        &longer.iter().map(String::as_str).collect::<Vec<_>>(),
+        dir.path(),
+    );
+    assert!(run.status.success(), "{}", text(&run));
+    let table = std::fs::read_to_string(single.join("table.md")).unwrap();
+    assert!(table.contains("8 rows are stale"), "{table}");
+
+    // A damaged row file is one error that names it.
+    std::fs::write(single.join("rope/authored/mppi/seed1.csv"), "pair,score\n").unwrap();
+    let run = subdiff(
+        &args.iter().map(String::as_str).collect::<Vec<_>>(),
+        dir.path(),
+    );
+    let message = text(&run);
+    assert!(!run.status.success());
+    assert!(
+        message.contains("seed1.csv") && message.contains("not a row file"),
+        "{message}"
+    );
+}

@@ -1,0 +1,225 @@
+//! The table's rows on disk: one small CSV file per unit of work (a task, a test set, a
+//! method and a seed), `<out>/<task>/<set>/<method>/seed<s>.csv`, one row per pair. No two
+//! shards write the same file, so rows from separate processes and machines merge by copying.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use subdiff_planner::Method;
+
+use crate::report::atomic_write;
+
+/// The header of every row file.
+const HEADER: &str = "pair,min_distance_cm,final_distance_cm,success,key";
+
+/// One episode's row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// The pair's name.
+    pub pair: String,
+    /// The episode's score, the minimum distance to the goal (cm).
+    pub min_distance_cm: f64,
+    /// The distance at the end (cm).
+    pub final_distance_cm: f64,
+    /// The task's success checks, if it has any.
+    pub success: Option<bool>,
+    /// The key of all that decides the episode ([`crate::kept`]): a row whose key is not
+    /// today's is stale.
+    pub key: String,
+}
+
+/// One unit of work: a method's episodes on a task's test set at one seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unit {
+    /// The task.
+    pub task: String,
+    /// The test set (`authored`, or the suffix of `assets/testsets/<task>-<set>.toml`).
+    pub set: String,
+    /// The method.
+    pub method: Method,
+    /// The seed, added to each pair's own.
+    pub seed: u64,
+}
+
+impl Unit {
+    /// Its row file under `out`.
+    pub fn path(&self, out: &Path) -> PathBuf {
+        out.join(&self.task)
+            .join(&self.set)
+            .join(self.method.name())
+            .join(format!("seed{}.csv", self.seed))
+    }
+
+    /// Every unit whose row file is under `out`, in path order.
+    pub fn all(out: &Path) -> Result<Vec<Unit>> {
+        let mut units = Vec::new();
+        for task in folders(out)? {
+            for set in folders(&out.join(&task))? {
+                for method in folders(&out.join(&task).join(&set))? {
+                    let dir = out.join(&task).join(&set).join(&method);
+                    let method: Method = method
+                        .parse()
+                        .with_context(|| format!("{}: not a method's rows", dir.display()))?;
+                    let mut seeds = Vec::new();
+                    for entry in read_dir(&dir)? {
+                        let name = entry.file_name().to_string_lossy().into_owned();
+                        let seed = name
+                            .strip_prefix("seed")
+                            .and_then(|s| s.strip_suffix(".csv"))
+                            .and_then(|s| s.parse::<u64>().ok());
+                        match seed {
+                            Some(seed) => seeds.push(seed),
+                            None if name.ends_with(".partial") => {}
+                            None => {
+                                bail!("{}: not a row file (seed<s>.csv)", dir.join(name).display())
+                            }
+                        }
+                    }
+                    seeds.sort_unstable();
+                    units.extend(seeds.into_iter().map(|seed| Unit {
+                        task: task.clone(),
+                        set: set.clone(),
+                        method,
+                        seed,
+                    }));
+                }
+            }
+        }
+        Ok(units)
+    }
+}
+
+/// The sub-folders of `dir` by name, sorted (none if it does not exist).
+fn folders(dir: &Path) -> Result<Vec<String>> {
+    if !dir.exists() {
+        return Ok(Vec::new());
+    }
+    let mut names: Vec<String> = read_dir(dir)?
+        .into_iter()
+        .filter(|e| e.path().is_dir())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    Ok(names)
+}
+
+fn read_dir(dir: &Path) -> Result<Vec<std::fs::DirEntry>> {
+    std::fs::read_dir(dir)
+        .and_then(|entries| entries.collect::<std::io::Result<Vec<_>>>())
+        .with_context(|| format!("reading {}", dir.display()))
+}
+
+/// The rows of the file at `path`; none if it does not exist.
+pub fn read(path: &Path) -> Result<Vec<Row>> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(text) => text,
+        Err(err) if err.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(err) => return Err(err).with_context(|| format!("reading {}", path.display())),
+    };
+    let mut lines = text.lines();
+    if lines.next() != Some(HEADER) {
+        bail!(
+            "{}: not a row file (its header is not `{HEADER}`)",
+            path.display()
+        );
+    }
+    lines
+        .enumerate()
+        .map(|(i, line)| {
+            parse(line).with_context(|| format!("{}, line {}: `{line}`", path.display(), i + 2))
+        })
+        .collect()
+}
+
+fn parse(line: &str) -> Result<Row> {
+    let fields: Vec<&str> = line.split(',').collect();
+    let [pair, min, last, success, key] = fields[..] else {
+        bail!("{} fields, not 5", fields.len());
+    };
+    let number = |text: &str| -> Result<f64> {
+        let value: f64 = text
+            .parse()
+            .with_context(|| format!("`{text}` is not a number"))?;
+        anyhow::ensure!(value.is_finite(), "`{text}` is not finite");
+        Ok(value)
+    };
+    let success = match success {
+        "" => None,
+        "true" => Some(true),
+        "false" => Some(false),
+        other => bail!("success `{other}` is not true, false or empty"),
+    };
+    Ok(Row {
+        pair: pair.to_string(),
+        min_distance_cm: number(min)?,
+        final_distance_cm: number(last)?,
+        success,
+        key: key.to_string(),
+    })
+}
+
+/// Writes `rows` to `path` atomically (its folders created), as many digits as make each
+/// number read back the same.
+pub fn write(path: &Path, rows: &[Row]) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let mut text = format!("{HEADER}\n");
+    for row in rows {
+        anyhow::ensure!(
+            !row.pair.contains(',') && !row.pair.contains('\n'),
+            "pair name `{}` holds a comma or a line break",
+            row.pair
+        );
+        let success = row.success.map_or(String::new(), |s| s.to_string());
+        text += &format!(
+            "{},{},{},{success},{}\n",
+            row.pair, row.min_distance_cm, row.final_distance_cm, row.key
+        );
+    }
+    atomic_write(path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_read_back_bit_for_bit_and_bad_files_name_their_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let unit = Unit {
+            task: "rope".into(),
+            set: "authored".into(),
+            method: Method::Mppi,
+            seed: 2,
+        };
+        let path = unit.path(dir.path());
+        let rows = vec![
+            Row {
+                pair: "circle".into(),
+                min_distance_cm: 0.1 + 0.2,
+                final_distance_cm: 1.0 / 3.0,
+                success: None,
+                key: "ab12".into(),
+            },
+            Row {
+                pair: "hairpin".into(),
+                min_distance_cm: 7.0,
+                final_distance_cm: 8.5,
+                success: Some(false),
+                key: "cd34".into(),
+            },
+        ];
+        write(&path, &rows).unwrap();
+        assert_eq!(read(&path).unwrap(), rows);
+        assert_eq!(Unit::all(dir.path()).unwrap(), [unit]);
+        assert!(read(&dir.path().join("missing.csv")).unwrap().is_empty());
+
+        std::fs::write(&path, format!("{HEADER}\ncircle,1.0,NaN,,ab\n")).unwrap();
+        let message = format!("{:#}", read(&path).unwrap_err());
+        assert!(
+            message.contains("seed2.csv, line 2") && message.contains("not finite"),
+            "{message}"
+        );
+    }
+}
