@@ -15,6 +15,7 @@ mod fonts;
 mod kept;
 mod migrate;
 mod origin;
+mod overlay;
 mod report;
 mod runs;
 mod sample;

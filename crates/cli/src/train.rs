@@ -124,28 +124,7 @@ fn default_config() -> PathBuf {
 /// The training config at `path`, field by field over the default one: a field the file does
 /// not set is default.toml's (an empty file is exactly default.toml), not the library's.
 fn read_config(path: &Path) -> Result<TrainConfig> {
-    let table = |path: &Path| -> Result<toml::Table> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        toml::from_str(&text).with_context(|| format!("{}: invalid TOML", path.display()))
-    };
-    let mut config = table(&default_config())?;
-    overlay(&mut config, table(path)?);
-    config
-        .try_into()
-        .with_context(|| format!("{}: invalid training config", path.display()))
-}
-
-/// Writes `top` over `base`: tables merge key by key, any other value replaces.
-fn overlay(base: &mut toml::Table, top: toml::Table) {
-    for (key, value) in top {
-        match (base.get_mut(&key), value) {
-            (Some(toml::Value::Table(below)), toml::Value::Table(above)) => overlay(below, above),
-            (_, value) => {
-                base.insert(key, value);
-            }
-        }
-    }
+    crate::overlay::read_over(&default_config(), path, "training config")
 }
 
 /// Trains (or resumes), then evaluates.

@@ -726,8 +726,10 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
     for expected in [
         "| Ours (Subgoal Diffuser) |",
         "| MPPI |",
+        "| Ours w/o subgoal redistribution |",
         "2.2 ± 0.9",
         "3.1 ± 4.0",
+        "2.4 ± 3.4",
     ] {
         assert!(table.contains(expected), "{expected}: {table}");
     }

@@ -7,38 +7,21 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use plotters::prelude::*;
-use subdiff_planner::Method;
 use subdiff_tasks::task_by_name;
 
+use super::Setting;
+use super::entries::Entry;
 use super::rows::{self, Unit};
 use super::stats::{self, Grid, Interval, REPLICATES};
-use super::{Setting, TABLE_METHODS};
 use crate::fonts::{self, SANS};
 use crate::report::atomic_write;
-
-/// The paper's Table 1 (rope, notebook; mean ± std, cm, as printed) for the methods there
-/// are.
-const PAPER: [(Method, [&str; 2]); 2] = [
-    (Method::SubgoalDiffuser, ["2.2 ± 0.9", "1.6 ± 2.4"]),
-    (Method::Mppi, ["6.3 ± 5.4", "3.1 ± 4.0"]),
-];
 
 /// The tasks in Table 1's column order.
 const TASKS: [&str; 2] = ["rope", "notebook"];
 
-/// The row label of a method.
-fn label(method: Method) -> &'static str {
-    match method {
-        Method::SubgoalDiffuser => "Ours (Subgoal Diffuser)",
-        Method::Mppi => "MPPI",
-        Method::StraightLine => "Ours' loop, straight-line subgoals",
-        Method::Oracle => "MPPI on the goal script's states (oracle)",
-    }
-}
-
-/// One cell: a method on a task's set.
+/// One cell: a row on a task's set.
 struct Cell {
-    method: Method,
+    entry: &'static Entry,
     seeds: Vec<u64>,
     /// Per pair of the set, per seed: the score, if a current row holds it.
     scores: Vec<Vec<Option<f64>>>,
@@ -84,17 +67,17 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
     for unit in &units {
         let task = task_by_name(&unit.task)?;
         let pairs = setting.pairs(task.as_ref(), &unit.set)?;
-        let keeper = setting.keeper(task.as_ref(), &unit.set, unit.method)?;
+        let keeper = setting.keeper(task.as_ref(), &unit.set, unit.entry)?;
         let steps = setting.steps(task.as_ref());
         let stored = rows::read(&unit.path(&setting.out))?;
         let by_set = cells
             .entry((unit.set.clone(), unit.task.clone()))
             .or_default();
-        let index = match by_set.iter().position(|c| c.method == unit.method) {
+        let index = match by_set.iter().position(|c| c.entry == unit.entry) {
             Some(i) => i,
             None => {
                 by_set.push(Cell {
-                    method: unit.method,
+                    entry: unit.entry,
                     seeds: Vec::new(),
                     scores: vec![Vec::new(); pairs.pairs.len()],
                     successes: Vec::new(),
@@ -133,19 +116,19 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
             .collect();
         tasks.sort_by_key(|t| TASKS.iter().position(|n| n == t).unwrap_or(usize::MAX));
         let mut shown: BTreeMap<(&str, &'static str), Shown> = BTreeMap::new();
-        let mut methods: Vec<Method> = Vec::new();
+        let mut methods: Vec<&'static Entry> = Vec::new();
         for task in &tasks {
             let by_method = &cells[&(set.clone(), (*task).clone())];
             for cell in by_method {
-                if !methods.contains(&cell.method) {
-                    methods.push(cell.method);
+                if !methods.contains(&cell.entry) {
+                    methods.push(cell.entry);
                 }
             }
             for (cell, s) in by_method.iter().zip(show(by_method)) {
-                shown.insert((task.as_str(), cell.method.name()), s);
+                shown.insert((task.as_str(), cell.entry.name), s);
             }
         }
-        methods.sort_by_key(|m| order(*m));
+        methods.sort_by_key(|e| e.order());
         text += &format!("\n## {}\n\n", set_title(set));
         text += "| method |";
         for task in &tasks {
@@ -154,11 +137,11 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
         text += "\n|---|";
         text += &"---|---|---|---|".repeat(tasks.len());
         text += "\n";
-        for &method in &methods {
-            text += &format!("| {} |", label(method));
+        for &entry in &methods {
+            text += &format!("| {} |", entry.label);
             for task in &tasks {
-                let paper = paper(method, task, set);
-                match shown.get(&(task.as_str(), method.name())) {
+                let paper = paper(entry, task, set);
+                match shown.get(&(task.as_str(), entry.name)) {
                     Some(s) => text += &format!(" {} | {paper} |", cell_text(s)),
                     None => text += &format!(" — | | | {paper} |"),
                 }
@@ -168,13 +151,13 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
         text += "\n";
         for task in &tasks {
             let mut by_method: Vec<&Cell> = cells[&(set.clone(), (*task).clone())].iter().collect();
-            by_method.sort_by_key(|c| order(c.method));
+            by_method.sort_by_key(|c| c.entry.order());
             for cell in by_method {
                 if !cell.successes.is_empty() {
                     let passed = cell.successes.iter().filter(|&&s| s).count();
                     text += &format!(
                         "- {task}, {}: task success in {passed} of {} episodes\n",
-                        label(cell.method),
+                        cell.entry.label,
                         cell.successes.len()
                     );
                 }
@@ -214,25 +197,12 @@ fn set_title(set: &str) -> String {
     }
 }
 
-/// Table order: Table 1's methods first, in its order.
-fn order(method: Method) -> usize {
-    TABLE_METHODS
-        .iter()
-        .chain(&Method::ALL)
-        .position(|&m| m == method)
-        .unwrap_or(usize::MAX)
-}
-
-fn paper(method: Method, task: &str, set: &str) -> String {
-    let column = match task {
-        "rope" => 0,
-        "notebook" => 1,
-        _ => return String::new(),
-    };
-    PAPER
-        .iter()
-        .find(|(m, _)| *m == method && set == "authored")
-        .map_or("—".into(), |(_, numbers)| numbers[column].into())
+fn paper(entry: &Entry, task: &str, set: &str) -> String {
+    let column = TASKS.iter().position(|t| *t == task);
+    match (entry.paper, column) {
+        (Some(numbers), Some(c)) if set == "authored" => numbers[c].into(),
+        _ => "—".into(),
+    }
 }
 
 /// The shown statistics of every cell of one task's set (intervals for the complete ones,
@@ -245,7 +215,7 @@ fn show(cells: &[Cell]) -> Vec<Shown> {
         .iter()
         .zip(&grids)
         .filter(|(_, g)| g.is_some())
-        .position(|(c, _)| c.method == Method::SubgoalDiffuser);
+        .position(|(c, _)| c.entry.name == "subgoal-diffuser");
     let mut next = 0;
     cells
         .iter()
@@ -302,7 +272,7 @@ fn draw(
     path: &std::path::Path,
     set: &str,
     tasks: &[&String],
-    methods: &[Method],
+    methods: &[&Entry],
     shown: &BTreeMap<(&str, &'static str), Shown>,
 ) -> Result<()> {
     fonts::register();
@@ -320,7 +290,7 @@ fn draw(
             let cells: Vec<(usize, &Shown)> = methods
                 .iter()
                 .enumerate()
-                .filter_map(|(m, method)| Some((m, shown.get(&(task.as_str(), method.name()))?)))
+                .filter_map(|(m, entry)| Some((m, shown.get(&(task.as_str(), entry.name))?)))
                 .collect();
             let top = cells
                 .iter()
@@ -348,7 +318,7 @@ fn draw(
                         [(x, 0.0), (x + 0.7, s.mean)],
                         color.filled(),
                     )))?
-                    .label(label(methods[m]))
+                    .label(methods[m].label)
                     .legend(move |(x, y)| {
                         Rectangle::new([(x, y - 5), (x + 10, y + 5)], color.filled())
                     });

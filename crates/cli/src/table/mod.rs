@@ -4,6 +4,7 @@
 //! whose row holds today's key (the kept episodes' key: method, config, models, pair, seed,
 //! length) is not run again, so the table accumulates across runs, shards and machines.
 
+mod entries;
 mod markdown;
 mod rows;
 mod stats;
@@ -11,25 +12,23 @@ mod stats;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
-use subdiff_planner::Method;
 use subdiff_tasks::{Task, TestSet, task_by_name};
 
 use crate::episodes::{self, Episodes};
-use crate::eval::{planner_config, shipped_models, steps_bar};
+use crate::eval::{shipped_models, steps_bar};
 use crate::kept::Keeper;
 use crate::runs::runs;
+use entries::{ENTRIES, Entry};
 use rows::{Row, Unit};
-
-/// The methods of Table 1 there are, in its order (the default of `--methods`).
-pub const TABLE_METHODS: [Method; 2] = [Method::SubgoalDiffuser, Method::Mppi];
 
 /// Options of `subdiff table`.
 #[derive(clap::Args)]
 pub struct TableArgs {
-    /// Methods (comma-separated; default: Table 1's rows that exist, subgoal-diffuser and
-    /// mppi).
-    #[arg(long, value_delimiter = ',')]
-    methods: Vec<Method>,
+    /// The table's rows (comma-separated): subgoal-diffuser (Ours), mppi, no-redistribution
+    /// (the ablation), and the control rows straight-line and oracle (default: Table 1's
+    /// rows there are, the first three).
+    #[arg(long, value_delimiter = ',', value_parser = entries::parse)]
+    methods: Vec<&'static Entry>,
     /// Tasks (comma-separated).
     #[arg(long, value_delimiter = ',', default_value = "rope,notebook")]
     tasks: Vec<String>,
@@ -43,7 +42,7 @@ pub struct TableArgs {
     /// Seeds, each added to every pair's own (comma-separated).
     #[arg(long, value_delimiter = ',', default_value = "0,1,2")]
     seeds: Vec<u64>,
-    /// Run only shard I of N (I from 0): every N-th unit of work (a task, set, method and
+    /// Run only shard I of N (I from 0): every N-th unit of work (a task, set, row and
     /// seed), starting at the I-th. Shards write separate row files and leave the table to
     /// `--report-only` (with the same options), which rebuilds it from all the rows there are.
     #[arg(long, value_parser = parse_shard)]
@@ -58,7 +57,8 @@ pub struct TableArgs {
     /// Control steps per episode (default: each task's limit).
     #[arg(long)]
     steps: Option<usize>,
-    /// The planner config (default: assets/configs/planner.toml).
+    /// The planner config every row starts from, an ablation's file read over it (default:
+    /// assets/configs/planner.toml).
     #[arg(long)]
     config: Option<PathBuf>,
     /// Rollout threads; 0 = one per core.
@@ -85,7 +85,8 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
 struct Setting {
     out: PathBuf,
     steps: Option<usize>,
-    config: subdiff_planner::PlannerConfig,
+    /// The base planner config's file.
+    config: PathBuf,
     /// Only the first pair of each set.
     first_pair: bool,
     /// Only the pairs with these names (none: every pair).
@@ -113,42 +114,36 @@ impl Setting {
         Ok(pairs)
     }
 
-    /// The keeper of a method's episodes on a task and set (the shipped models), in
-    /// runs/table/<task>-<set>-<method>.
-    fn keeper(&self, task: &dyn Task, set: &str, method: Method) -> Result<Keeper> {
+    /// The keeper of a row's episodes on a task and set (the shipped models), in
+    /// runs/table/<task>-<set>-<row>.
+    fn keeper(&self, task: &dyn Task, set: &str, entry: &Entry) -> Result<Keeper> {
         let kept = runs(&format!(
             "table/{}-{set}-{}/episodes",
             task.name(),
-            method.name()
+            entry.name
         ));
+        let config = entry.config(&self.config)?;
         Keeper::new(
             &kept,
             task,
-            method,
-            &self.config,
+            entry.method,
+            &config,
             &shipped_models(task.name()),
         )
     }
 
-    /// A method's episodes on a task and set.
+    /// A row's episodes on a task and set.
     fn episodes<'a>(
         &self,
         task: &'a dyn Task,
         set: &str,
-        method: Method,
+        entry: &Entry,
         threads: usize,
     ) -> Result<Episodes<'a>> {
-        let keeper = self.keeper(task, set, method)?;
-        let models = shipped_models(task.name());
-        Episodes::new(
-            task,
-            method,
-            &self.config,
-            &models,
-            threads,
-            keeper,
-            self.steps(task),
-        )
+        let keeper = self.keeper(task, set, entry)?;
+        let (config, models) = (entry.config(&self.config)?, shipped_models(task.name()));
+        let steps = self.steps(task);
+        Episodes::new(task, entry.method, &config, &models, threads, keeper, steps)
     }
 }
 
@@ -174,13 +169,17 @@ pub fn run(args: &TableArgs) -> Result<()> {
             }
         }),
         steps: args.steps.or(quick.then_some(3)),
-        config: planner_config(args.config.as_deref())?,
+        config: args.config.clone().unwrap_or_else(|| {
+            subdiff_tasks::assets_dir()
+                .join("configs")
+                .join("planner.toml")
+        }),
         first_pair: quick,
         only: args.only.clone(),
     };
     if !args.report_only {
-        let methods = if args.methods.is_empty() {
-            TABLE_METHODS.to_vec()
+        let methods: Vec<&'static Entry> = if args.methods.is_empty() {
+            ENTRIES[..entries::DEFAULT].iter().collect()
         } else {
             args.methods.clone()
         };
@@ -189,11 +188,11 @@ pub fn run(args: &TableArgs) -> Result<()> {
         let mut units = Vec::new();
         for task in &args.tasks {
             for set in &args.sets {
-                for &method in &methods {
+                for &entry in &methods {
                     units.extend(seeds.iter().map(|&seed| Unit {
                         task: task.clone(),
                         set: set.clone(),
-                        method,
+                        entry,
                         seed,
                     }));
                 }
@@ -217,11 +216,11 @@ pub fn run(args: &TableArgs) -> Result<()> {
     Ok(())
 }
 
-/// A task, a set and a method, with the seeds of its units.
+/// A task, a set and a row, with the seeds of its units.
 struct Group {
     task: Box<dyn Task>,
     set: String,
-    method: Method,
+    entry: &'static Entry,
     seeds: Vec<u64>,
     pairs: TestSet,
 }
@@ -231,7 +230,7 @@ impl Group {
         Unit {
             task: self.task.name().to_string(),
             set: self.set.clone(),
-            method: self.method,
+            entry: self.entry,
             seed,
         }
     }
@@ -245,13 +244,11 @@ fn current(stored: &[Row], pair: &str, key: &str) -> bool {
 /// Runs `units`: for each pair, its row if one holds today's key, else the episode (kept or
 /// run), each unit's file rewritten after every episode.
 fn run_units(setting: &Setting, units: &[Unit], threads: usize) -> Result<()> {
-    // Units come grouped by task, set and method: each group loads its planner once.
+    // Units come grouped by task, set and row: each group loads its planner once.
     let mut groups: Vec<Group> = Vec::new();
     for unit in units {
         match groups.last_mut() {
-            Some(g)
-                if g.task.name() == unit.task && g.set == unit.set && g.method == unit.method =>
-            {
+            Some(g) if g.task.name() == unit.task && g.set == unit.set && g.entry == unit.entry => {
                 if g.seeds.contains(&unit.seed) {
                     bail!("seed {} given twice", unit.seed);
                 }
@@ -263,7 +260,7 @@ fn run_units(setting: &Setting, units: &[Unit], threads: usize) -> Result<()> {
                 groups.push(Group {
                     task,
                     set: unit.set.clone(),
-                    method: unit.method,
+                    entry: unit.entry,
                     seeds: vec![unit.seed],
                     pairs,
                 });
@@ -272,7 +269,7 @@ fn run_units(setting: &Setting, units: &[Unit], threads: usize) -> Result<()> {
     }
     let mut runners = groups
         .iter()
-        .map(|g| setting.episodes(g.task.as_ref(), &g.set, g.method, threads))
+        .map(|g| setting.episodes(g.task.as_ref(), &g.set, g.entry, threads))
         .collect::<Result<Vec<_>>>()?;
     // The episodes without a current row, for the bar's length and ETA.
     let mut todo = 0;
@@ -316,17 +313,14 @@ fn run_unit(
         }
         bar.set_message(format!(
             "{} {} {} seed {}",
-            unit.task,
-            unit.method.name(),
-            pair.name,
-            unit.seed
+            unit.task, unit.entry.name, pair.name, unit.seed
         ));
         let (record, kept) = episodes.get(slot, pair, unit.seed, bar)?;
         bar.suspend(|| {
             say!(
                 "{} {}: {}",
                 unit.task,
-                unit.method.name(),
+                unit.entry.name,
                 episodes::line(&record, unit.seed, None, kept)
             )
         });

@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use subdiff_planner::Method;
 
+use super::entries::Entry;
 use crate::report::atomic_write;
 
 /// The header of every row file.
@@ -28,15 +28,15 @@ pub struct Row {
     pub key: String,
 }
 
-/// One unit of work: a method's episodes on a task's test set at one seed.
+/// One unit of work: a row's episodes on a task's test set at one seed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Unit {
     /// The task.
     pub task: String,
     /// The test set (`authored`, or the suffix of `assets/testsets/<task>-<set>.toml`).
     pub set: String,
-    /// The method.
-    pub method: Method,
+    /// The table's row.
+    pub entry: &'static Entry,
     /// The seed, added to each pair's own.
     pub seed: u64,
 }
@@ -46,7 +46,7 @@ impl Unit {
     pub fn path(&self, out: &Path) -> PathBuf {
         out.join(&self.task)
             .join(&self.set)
-            .join(self.method.name())
+            .join(self.entry.name)
             .join(format!("seed{}.csv", self.seed))
     }
 
@@ -55,11 +55,10 @@ impl Unit {
         let mut units = Vec::new();
         for task in folders(out)? {
             for set in folders(&out.join(&task))? {
-                for method in folders(&out.join(&task).join(&set))? {
-                    let dir = out.join(&task).join(&set).join(&method);
-                    let method: Method = method
-                        .parse()
-                        .with_context(|| format!("{}: not a method's rows", dir.display()))?;
+                for name in folders(&out.join(&task).join(&set))? {
+                    let dir = out.join(&task).join(&set).join(&name);
+                    let entry = Entry::by_name(&name)
+                        .with_context(|| format!("{}: not a table row's folder", dir.display()))?;
                     let mut seeds = Vec::new();
                     for entry in read_dir(&dir)? {
                         let name = entry.file_name().to_string_lossy().into_owned();
@@ -79,7 +78,7 @@ impl Unit {
                     units.extend(seeds.into_iter().map(|seed| Unit {
                         task: task.clone(),
                         set: set.clone(),
-                        method,
+                        entry,
                         seed,
                     }));
                 }
@@ -190,7 +189,7 @@ mod tests {
         let unit = Unit {
             task: "rope".into(),
             set: "authored".into(),
-            method: Method::Mppi,
+            entry: Entry::by_name("mppi").unwrap(),
             seed: 2,
         };
         let path = unit.path(dir.path());

@@ -1,0 +1,126 @@
+//! The rows of Table 1 that exist: a method, the planner config it runs with (an ablation's
+//! file read over the base config) and the paper's numbers.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use subdiff_planner::{Method, PlannerConfig};
+
+/// One row of the table.
+#[derive(Debug, PartialEq)]
+pub struct Entry {
+    /// Its name on the command line and in the rows' folders.
+    pub name: &'static str,
+    /// Its label in the table.
+    pub label: &'static str,
+    /// The planner.
+    pub method: Method,
+    /// The ablation's config in `assets/configs/`, read over the base planner config.
+    pub overlay: Option<&'static str>,
+    /// The paper's Table 1, rope then notebook (mean ± std, cm, as printed), if it has the row.
+    pub paper: Option<[&'static str; 2]>,
+}
+
+/// Every row, in the table's order; the first `DEFAULT` are the default of `--methods`.
+pub const ENTRIES: [Entry; 5] = [
+    Entry {
+        name: "subgoal-diffuser",
+        label: "Ours (Subgoal Diffuser)",
+        method: Method::SubgoalDiffuser,
+        overlay: None,
+        paper: Some(["2.2 ± 0.9", "1.6 ± 2.4"]),
+    },
+    Entry {
+        name: "mppi",
+        label: "MPPI",
+        method: Method::Mppi,
+        overlay: None,
+        paper: Some(["6.3 ± 5.4", "3.1 ± 4.0"]),
+    },
+    Entry {
+        name: "no-redistribution",
+        label: "Ours w/o subgoal redistribution",
+        method: Method::SubgoalDiffuser,
+        overlay: Some("ablations/no-redistribution.toml"),
+        paper: Some(["2.6 ± 0.8", "2.4 ± 3.4"]),
+    },
+    Entry {
+        name: "straight-line",
+        label: "Ours' loop, straight-line subgoals (control)",
+        method: Method::StraightLine,
+        overlay: None,
+        paper: None,
+    },
+    Entry {
+        name: "oracle",
+        label: "MPPI on the goal script's states (oracle)",
+        method: Method::Oracle,
+        overlay: None,
+        paper: None,
+    },
+];
+
+/// How many of [`ENTRIES`] run by default: Table 1's rows.
+pub const DEFAULT: usize = 3;
+
+impl Entry {
+    /// The row called `name`.
+    pub fn by_name(name: &str) -> Result<&'static Entry> {
+        ENTRIES.iter().find(|e| e.name == name).with_context(|| {
+            let known: Vec<&str> = ENTRIES.iter().map(|e| e.name).collect();
+            format!("no table row `{name}` (known: {})", known.join(", "))
+        })
+    }
+
+    /// Its planner config: `base`, with its ablation's file read over it.
+    pub fn config(&self, base: &Path) -> Result<PlannerConfig> {
+        let Some(overlay) = self.overlay else {
+            return Ok(PlannerConfig::read(base)?);
+        };
+        let path = subdiff_tasks::assets_dir().join("configs").join(overlay);
+        let config: PlannerConfig = crate::overlay::read_over(base, &path, "planner config")?;
+        config
+            .validate()
+            .with_context(|| format!("{}: invalid planner config", path.display()))?;
+        Ok(config)
+    }
+
+    /// Its position in the table.
+    pub fn order(&self) -> usize {
+        ENTRIES.iter().position(|e| e == self).unwrap_or(usize::MAX)
+    }
+}
+
+/// Parses `--methods`' names.
+pub fn parse(name: &str) -> Result<&'static Entry, String> {
+    Entry::by_name(name).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_row_reads_its_config_and_the_ablation_differs_only_where_it_says() {
+        let base = subdiff_tasks::assets_dir().join("configs/planner.toml");
+        let ours = ENTRIES[0].config(&base).unwrap();
+        for entry in &ENTRIES {
+            let config = entry.config(&base).unwrap();
+            assert_eq!(config.mppi, ours.mppi, "{}: the same tracker", entry.name);
+        }
+        let ablation = Entry::by_name("no-redistribution")
+            .unwrap()
+            .config(&base)
+            .unwrap();
+        assert!(ours.generator.redistribution && !ablation.generator.redistribution);
+        let mut same = ablation.clone();
+        same.generator.redistribution = true;
+        assert_eq!(same, ours);
+        assert!(
+            Entry::by_name("ours")
+                .unwrap_err()
+                .to_string()
+                .contains("known: subgoal-diffuser")
+        );
+    }
+}
