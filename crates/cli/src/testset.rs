@@ -19,6 +19,10 @@ pub struct TestSetArgs {
     /// --validation, <task>-obstacles-validation.toml).
     #[arg(long)]
     obstacles: bool,
+    /// The 50 pairs for statistics instead (assets/testsets/<task>-50.toml): random scripted
+    /// motions at the authored pairs' start-to-goal distances.
+    #[arg(long, conflicts_with_all = ["validation", "obstacles"])]
+    fifty: bool,
     /// Where to write (default: assets/testsets/<task>.toml, or the file the flags above
     /// name).
     #[arg(long)]
@@ -32,24 +36,26 @@ pub struct TestSetArgs {
 /// Generates and writes the test set, printing each pair's start-to-goal distance.
 pub fn run(args: &TestSetArgs) -> Result<()> {
     let task = task_by_name(&args.task)?;
-    let path = args
-        .out
-        .clone()
-        .unwrap_or_else(|| match (args.obstacles, args.validation) {
-            (true, validation) => task.obstacle_set_path(validation),
-            (false, true) => task.validation_set_path(),
-            (false, false) => task.test_set_path(),
-        });
+    let path =
+        args.out
+            .clone()
+            .unwrap_or_else(|| match (args.fifty, args.obstacles, args.validation) {
+                (true, _, _) => task.statistics_set_path(),
+                (false, true, validation) => task.obstacle_set_path(validation),
+                (false, false, true) => task.validation_set_path(),
+                (false, false, false) => task.test_set_path(),
+            });
     anyhow::ensure!(
         args.force || !path.exists(),
         "{} exists: test sets are frozen once a method has run on them; write a new set with \
          --out, or replace this one with --force",
         path.display()
     );
-    let pairs = match (args.obstacles, args.validation) {
-        (true, validation) => task.generate_obstacle_pairs(validation)?,
-        (false, true) => task.generate_validation_pairs()?,
-        (false, false) => task.generate_pairs()?,
+    let pairs = match (args.fifty, args.obstacles, args.validation) {
+        (true, _, _) => task.generate_statistics_pairs()?,
+        (false, true, validation) => task.generate_obstacle_pairs(validation)?,
+        (false, false, true) => task.generate_validation_pairs()?,
+        (false, false, false) => task.generate_pairs()?,
     };
     for pair in &pairs {
         let episode = task.episode(pair)?;

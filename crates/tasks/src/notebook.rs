@@ -227,6 +227,11 @@ impl Task for NotebookTask {
         })
     }
 
+    /// Fifty pairs by [`statistics_pair`]'s rules.
+    fn generate_statistics_pairs(&self) -> Result<Vec<TestPair>> {
+        (0..50).map(|i| statistics_pair(self, i)).collect()
+    }
+
     /// Ten pairs by [`obstacle_pair`]'s rules (the test set: seeds from 3000; the validation
     /// set, five pairs: seeds from 3500).
     fn generate_obstacle_pairs(&self, validation: bool) -> Result<Vec<TestPair>> {
@@ -475,9 +480,15 @@ fn cover_points(keypoints: &[[f64; 3]]) -> impl Iterator<Item = [f64; 3]> + '_ {
 
 /// A start script: the notebook dragged by up to 8 cm on the floor, then left to rest.
 fn drag_script(rng: &mut ChaCha8Rng) -> Script {
+    drag_within(0.08, rng)
+}
+
+/// A start script: the notebook dragged towards −x by up to `reach` in x and y, then left to
+/// rest.
+fn drag_within(reach: f64, rng: &mut ChaCha8Rng) -> Script {
     let drag = [
-        -0.14 + rng.random_range(-0.08..=0.08),
-        rng.random_range(-0.08..=0.08),
+        -0.14 + rng.random_range(-reach..=reach),
+        rng.random_range(-reach..=reach),
         0.01,
     ];
     Script {
@@ -494,23 +505,102 @@ fn pick_lay_close(grip: [f64; 3], rng: &mut ChaCha8Rng) -> Vec<[f64; 3]> {
         rng.random_range(-0.04..=0.02),
         rng.random_range(-0.08..=0.08),
     );
-    let place = |x: f64, z: f64| [x + dx, dy, z];
-    let carry = [[grip[0], grip[1], 0.65], place(0.72, 0.65)];
-    let lay = [
+    let laying = Laying {
+        dx,
+        dy,
+        carry: 0.65,
+        jittered: 1,
+    };
+    lay_and_close(grip, &laying, rng)
+}
+
+/// Where and how a goal script lays the notebook on the table.
+struct Laying {
+    /// The spine's offset from (0.58, 0), metres.
+    dx: f64,
+    dy: f64,
+    /// The height it is carried over at, metres.
+    carry: f64,
+    /// How many of the lay's and the close's 8 waypoints are jittered (by up to 1 cm in x, y).
+    jittered: usize,
+}
+
+/// [`pick_lay_close`]'s waypoints for `laying`.
+fn lay_and_close(grip: [f64; 3], laying: &Laying, rng: &mut ChaCha8Rng) -> Vec<[f64; 3]> {
+    let place = |x: f64, z: f64| [x + laying.dx, laying.dy, z];
+    let mut waypoints = vec![[grip[0], grip[1], laying.carry], place(0.72, laying.carry)];
+    let lay_close = [
         place(0.72, 0.58),
         place(0.6, 0.45),
         place(0.5, 0.36),
         place(0.44, 0.315),
-    ];
-    let close = [
         place(0.48, 0.42),
         place(0.58, 0.46),
         place(0.68, 0.42),
         place(0.72, 0.33),
     ];
-    let mut waypoints = carry.to_vec();
-    waypoints.extend(jitter(&lay[..1], 0.01, rng));
-    waypoints.extend(&lay[1..]);
-    waypoints.extend(close);
+    waypoints.extend(jitter(&lay_close[..laying.jittered], 0.01, rng));
+    waypoints.extend(&lay_close[laying.jittered..]);
     waypoints
+}
+
+/// The statistics pairs' rules (`notebook-50.toml`), written before any method ran on them.
+/// Candidate k of pair i (seed s = 8000 + 10 i + k, k = 0, 1, …, at most 20):
+/// - the obstacles: the seed's placement, as the plain pairs' ([`Task::start`]);
+/// - the start: a drag on the floor to (−0.14 + a, b, 0.01), a and b uniform in ±0.12 m (the
+///   plain pairs': ±0.08), then 25 steps at rest;
+/// - the goal: the plain pairs' pick, lay and close, the spine laid at x = 0.58 + dx, y = dy
+///   with dx uniform in [−0.06, 0.04] m and dy in [−0.14, 0.14] (the plain pairs': [−0.04,
+///   0.02] and [−0.08, 0.08]), carried over at a height uniform in [0.55, 0.7] m (0.65), every
+///   waypoint of the lay and the close jittered by up to 1 cm (the plain pairs': the first);
+/// - kept if the goal passes the task's three success checks and its start-to-goal distance
+///   (stacked) lies in the plain pairs' range, 205 to 252 cm (205.8 to 251.7, rounded
+///   outward); else candidate k + 1.
+fn statistics_pair(task: &NotebookTask, i: usize) -> Result<TestPair> {
+    let name = format!("random-{i}");
+    for k in 0..20 {
+        let seed = 8000 + 10 * i as u64 + k;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(104_729));
+        let mut sim = task.start(seed)?;
+        let start = drag_within(0.12, &mut rng);
+        start.play(&name, &mut sim, MAX_START_STEPS)?;
+        let before = sim.observe().stacked_keypoints();
+        let laying = Laying {
+            dx: rng.random_range(-0.06..=0.04),
+            dy: rng.random_range(-0.14..=0.14),
+            carry: rng.random_range(0.55..=0.7),
+            jittered: 8,
+        };
+        let goal_script = Script {
+            waypoints: lay_and_close(sim.observe().gripper, &laying, &mut rng),
+            settle: 25,
+        };
+        let mut path = vec![sim.observe().gripper];
+        let mut watch = |sim: &Simulator| path.push(sim.observe().gripper);
+        if goal_script
+            .play_watching(&name, &mut sim, task.episode_limit(), &mut watch)
+            .is_err()
+        {
+            continue; // too long, or diverged
+        }
+        let goal = sim.observe().stacked_keypoints();
+        let success = task
+            .outcome(&sim, &path, &sim.scene()?)
+            .is_some_and(|o| o.success());
+        let distance = crate::metric::distance_cm(&before, &goal);
+        if success && (205.0..=252.0).contains(&distance) {
+            return Ok(TestPair {
+                name,
+                seed,
+                start,
+                goal_script,
+                goal,
+                obstacles: Vec::new(),
+            });
+        }
+    }
+    Err(TaskError::Script {
+        name,
+        problem: "no candidate in 20 passed the success checks at the authored distances".into(),
+    })
 }

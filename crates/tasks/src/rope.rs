@@ -118,6 +118,11 @@ impl Task for RopeTask {
     fn generate_validation_pairs(&self) -> Result<Vec<TestPair>> {
         (0..10).map(|i| validation_pair(self, i)).collect()
     }
+
+    /// Fifty pairs by the rules of [`statistics_pair`].
+    fn generate_statistics_pairs(&self) -> Result<Vec<TestPair>> {
+        (0..50).map(|i| statistics_pair(self, i)).collect()
+    }
 }
 
 /// The validation pairs' rules, fixed before any method ran on them: pair i (seed 5000 + i)
@@ -129,10 +134,47 @@ impl Task for RopeTask {
 /// limit, whose simulation diverges, or whose goal comes to rest within 30 cm (stacked) of the
 /// start, is drawn again (both scripts) from the same stream.
 fn validation_pair(task: &RopeTask, i: usize) -> Result<TestPair> {
-    let seed = 5000 + i as u64;
+    let rules = RandomPairs {
+        start_waypoints: |_| 2,
+        goal_waypoints: |_| 4,
+        distance_cm: 30.0..=f64::INFINITY,
+        goal_steps: task.episode_limit(),
+    };
+    random_pair(task, &format!("validation-{i}"), 5000 + i as u64, &rules)
+}
+
+/// The statistics pairs' rules (`rope-50.toml`), fixed before any method ran on them: pair i
+/// (seed 7000 + i) starts from the model's initial state moved by a start script of 0 or 1
+/// waypoint (even odds), then its goal script of 3 to 7 waypoints (uniform): as many as the
+/// authored designs have. Waypoints, settling and redraws as the validation pairs'
+/// ([`validation_pair`]), but a pair is kept only if its start-to-goal distance (stacked) lies
+/// in the authored pairs' range, 59 to 163 cm (59.1 to 162.2, rounded outward), and its goal
+/// script takes at most 100 control steps (the authored ones take 52 to 82; half the episode
+/// limit, so that a planner has the time the authored pairs give it).
+fn statistics_pair(task: &RopeTask, i: usize) -> Result<TestPair> {
+    let rules = RandomPairs {
+        start_waypoints: |rng| rng.random_range(0..=1),
+        goal_waypoints: |rng| rng.random_range(3..=7),
+        distance_cm: 59.0..=163.0,
+        goal_steps: 100,
+    };
+    random_pair(task, &format!("random-{i}"), 7000 + i as u64, &rules)
+}
+
+/// Rules of a set of random rope pairs: how many waypoints each script has, the start-to-goal
+/// distances kept, and the most control steps the goal script may take.
+struct RandomPairs {
+    start_waypoints: fn(&mut ChaCha8Rng) -> usize,
+    goal_waypoints: fn(&mut ChaCha8Rng) -> usize,
+    distance_cm: std::ops::RangeInclusive<f64>,
+    goal_steps: usize,
+}
+
+/// A pair by `rules` from `seed`'s stream (see [`validation_pair`]).
+fn random_pair(task: &RopeTask, name: &str, seed: u64, rules: &RandomPairs) -> Result<TestPair> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let box_ = task.workspace();
-    let mut draw = |from: [f64; 3], count: usize| -> Vec<[f64; 3]> {
+    let draw = |rng: &mut ChaCha8Rng, from: [f64; 3], count: usize| -> Vec<[f64; 3]> {
         let mut at = from;
         let mut waypoints = Vec::with_capacity(count);
         while waypoints.len() < count {
@@ -151,29 +193,34 @@ fn validation_pair(task: &RopeTask, i: usize) -> Result<TestPair> {
     };
     let initial = Simulator::new(&task.model)?.observe().gripper;
     loop {
+        let count = (rules.start_waypoints)(&mut rng);
         let start = Script {
-            waypoints: draw(initial, 2),
+            waypoints: draw(&mut rng, initial, count),
             settle: 15,
         };
+        let from = start.waypoints.last().copied().unwrap_or(initial);
+        let count = (rules.goal_waypoints)(&mut rng);
         let goal_script = Script {
-            waypoints: draw(*start.waypoints.last().expect("two"), 4),
+            waypoints: draw(&mut rng, from, count),
             settle: 20,
         };
         let mut sim = Simulator::new(&task.model)?;
-        if start.play("validation", &mut sim, MAX_START_STEPS).is_err() {
+        if start.play(name, &mut sim, MAX_START_STEPS).is_err() {
             continue; // diverged
         }
-        let from = sim.observe().stacked_keypoints();
-        match goal_script.play("validation", &mut sim, task.episode_limit()) {
-            Ok(_) => {}
-            Err(_) => continue, // too long, or diverged
+        let before = sim.observe().stacked_keypoints();
+        if goal_script.play(name, &mut sim, rules.goal_steps).is_err() {
+            continue; // too long, or diverged
         }
         let goal = sim.observe().stacked_keypoints();
-        if crate::metric::distance_cm(&from, &goal) < 30.0 {
+        if !rules
+            .distance_cm
+            .contains(&crate::metric::distance_cm(&before, &goal))
+        {
             continue;
         }
         return Ok(TestPair {
-            name: format!("validation-{i}"),
+            name: name.to_string(),
             seed,
             start,
             goal_script,

@@ -174,6 +174,23 @@ pub trait Task: Send + Sync {
         })
     }
 
+    /// Generates the task's 50 pairs for statistics (what `assets/testsets/<name>-50.toml`
+    /// holds): random scripted motions by stated rules, their start-to-goal distances in the
+    /// range of the authored pairs'. By default the task has none.
+    fn generate_statistics_pairs(&self) -> Result<Vec<TestPair>> {
+        Err(TaskError::TestSet {
+            path: self.statistics_set_path(),
+            problem: format!("the {} task has no statistics set", self.name()),
+        })
+    }
+
+    /// The statistics set's path, `assets/testsets/<name>-50.toml`.
+    fn statistics_set_path(&self) -> PathBuf {
+        assets_dir()
+            .join("testsets")
+            .join(format!("{}-50.toml", self.name()))
+    }
+
     /// Generates the task's pairs whose obstacles stand in the way (what
     /// `assets/testsets/<name>-obstacles.toml` holds, or with `validation`
     /// `<name>-obstacles-validation.toml`: the same rules, other seeds). By default the task

@@ -5,3 +5,4 @@ mod metric;
 mod notebook;
 mod rope;
 mod runner;
+mod statistics;
