@@ -100,6 +100,13 @@ impl Setting {
 
     /// The pairs of `set` on `task`.
     fn pairs(&self, task: &dyn Task, set: &str) -> Result<TestSet> {
+        let named = !set.is_empty()
+            && set
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-');
+        if !named {
+            bail!("test set `{set}`: a set is `authored` or a file suffix of a-z, 0-9 and -");
+        }
         let path = if set == "authored" {
             task.test_set_path()
         } else {
