@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use subdiff_dataset::Dataset;
 use subdiff_nn::checkpoint::{self, Origin};
-use subdiff_nn::{AdamW, AdamWConfig, Normalizer, Params};
+use subdiff_nn::{AdamW, AdamWConfig, Ema, Normalizer, Params};
 
 use crate::data::{LevelBatch, level_batch};
 use crate::error::{DiffusionError, Result};
@@ -119,7 +119,7 @@ pub struct DiffusionTrainer<'a> {
     config: TrainConfig,
     model: SubgoalDiffuser,
     optimizer: AdamW,
-    ema: BTreeMap<String, Tensor>,
+    ema: Ema,
     dataset: &'a Dataset,
     /// What the checkpoints record they were trained for: the dataset's task and model.
     origin: Origin,
@@ -179,12 +179,7 @@ impl<'a> DiffusionTrainer<'a> {
         };
         let model = SubgoalDiffuser::new(&config.model, normalizer, params)?;
         let optimizer = AdamW::new(config.optimizer.clone(), model.unet().params())?;
-        let ema = model
-            .unet()
-            .params()
-            .vars()
-            .map(|(n, v)| Ok((n.to_string(), v.as_tensor().copy()?.detach())))
-            .collect::<Result<_>>()?;
+        let ema = Ema::new(model.unet().params())?;
         Ok(Self {
             config: config.clone(),
             model,
@@ -279,13 +274,7 @@ impl<'a> DiffusionTrainer<'a> {
         } else {
             self.config.ema_decay
         };
-        for (name, var) in self.model.unet().params().vars() {
-            let average = self.ema.get_mut(name).expect("an average per parameter");
-            // Detached: an average computed from the variable would carry the op graph back
-            // through every earlier average, and the run's memory would grow by a copy of the
-            // weights each step.
-            *average = ((&*average * decay)? + (var.as_tensor().detach() * (1.0 - decay))?)?;
-        }
+        self.ema.update(self.model.unet().params(), decay)?;
         Ok(loss.to_scalar::<f32>()?)
     }
 
@@ -315,14 +304,14 @@ impl<'a> DiffusionTrainer<'a> {
         model
             .unet()
             .params()
-            .load(&self.ema, "")
+            .load(self.ema.averages(), "")
             .map_err(DiffusionError::Config)?;
         Ok(model)
     }
 
     /// The EMA weights by name.
     pub fn ema(&self) -> &BTreeMap<String, Tensor> {
-        &self.ema
+        self.ema.averages()
     }
 
     /// Saves weights, EMA (`ema.<name>`), optimiser moments, normaliser and config to `dir`.
@@ -332,11 +321,7 @@ impl<'a> DiffusionTrainer<'a> {
             .vars()
             .map(|(n, v)| (n.to_string(), v.as_tensor().clone()))
             .collect();
-        tensors.extend(
-            self.ema
-                .iter()
-                .map(|(n, t)| (format!("ema.{n}"), t.clone())),
-        );
+        tensors.extend(self.ema.named_tensors());
         tensors.extend(self.optimizer.state()?);
         tensors.extend(self.model.normalizer().named_tensors(params.device())?);
         let config = toml::Table::try_from(&self.config).expect("configs serialise");
@@ -367,15 +352,7 @@ impl<'a> DiffusionTrainer<'a> {
         saved.ensure_origin(dir, &trainer.origin)?;
         let params = trainer.model.unet().params();
         params.load(&saved.tensors, "").map_err(mismatch)?;
-        for (name, average) in trainer.ema.iter_mut() {
-            let key = format!("ema.{name}");
-            let saved = saved
-                .tensors
-                .get(&key)
-                .filter(|t| t.dims() == average.dims())
-                .ok_or_else(|| mismatch(format!("missing `{key}`, or of another shape")))?;
-            *average = saved.clone();
-        }
+        trainer.ema.restore(&saved.tensors).map_err(mismatch)?;
         trainer
             .optimizer
             .restore(saved.step, &saved.tensors)

@@ -3,7 +3,8 @@
 //!
 //! - [`Params`]: named parameters initialised from a seeded stream (candle's CPU generator
 //!   cannot be seeded), in name order;
-//! - [`AdamW`]: with explicit weight decay and saveable moments;
+//! - [`AdamW`]: with explicit weight decay and saveable moments; [`Ema`], an average of the
+//!   weights paired with them by name;
 //! - [`Normalizer`]: per-feature statistics stored with the model;
 //! - [`checkpoint`]: safetensors + TOML with a format version, written atomically;
 //! - [`mish`] and [`group_norm`]: fused ops (one pass forward, one back), Mish's gradient
@@ -42,6 +43,7 @@ pub mod checkpoint;
 mod conv;
 mod conv3d;
 pub mod cpu;
+mod ema;
 mod error;
 mod kernel;
 mod norm;
@@ -52,6 +54,7 @@ pub use activation::mish;
 pub use adamw::{AdamW, AdamWConfig};
 pub use conv::conv1d;
 pub use conv3d::conv3d;
+pub use ema::Ema;
 pub use error::{NnError, Result};
 pub use norm::group_norm;
 pub use normalizer::Normalizer;
