@@ -80,8 +80,8 @@ pub use error::{DiffusionError, Result};
 pub use interpolation::{even_positions, interpolation_matrix};
 pub use model::{DiffuserConfig, LevelQuery, Normalization, SubgoalDiffuser};
 pub use process::{
-    Conditioned, Denoiser, LossWeighting, Prediction, Sampler, denoising_loss, gaussian, inpaint,
-    q_sample, sample,
+    Conditioned, Denoiser, Held, LossWeighting, Prediction, Sampler, denoising_loss, gaussian,
+    inpaint, q_sample, sample,
 };
 pub use scene::{
     CloudSpec, GlobalScene, LocalScene, PointNet, PointNetConfig, SceneCnn, SceneCnnConfig,

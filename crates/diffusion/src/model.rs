@@ -19,7 +19,7 @@ use subdiff_sdf::Scene;
 
 use crate::error::{DiffusionError, Result};
 use crate::interpolation::{even_positions, interpolation_matrix};
-use crate::process::{Conditioned, Denoiser, Prediction, Sampler, sample};
+use crate::process::{Conditioned, Denoiser, Held, Prediction, Sampler, sample};
 use crate::scene::{SceneConfig, SceneContext, SceneEncoders, SceneVolume};
 use crate::schedule::{NoiseSchedule, ScheduleConfig};
 use crate::train::{KIND, TrainConfig};
@@ -410,6 +410,7 @@ impl SubgoalDiffuser {
             &self.denoiser(&global, &local),
             &self.schedule,
             &ends,
+            Held::Ends,
             sampler,
             self.config.prediction,
             self.config.clip_denoised,

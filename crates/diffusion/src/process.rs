@@ -1,6 +1,7 @@
-//! The diffusion process over chains (Ho et al. 2020; DDIM: Song et al. 2021), with the chain's
-//! first and last states — o_cur and o_G — inpainted: held at their given values in the input
-//! of every denoising step, and left out of the loss.
+//! The diffusion process over chains (Ho et al. 2020; DDIM: Song et al. 2021). The positions a
+//! [`Held`] names are inpainted: held at their given values in the input of every denoising
+//! step, and left out of the loss — for the subgoal chains, the first and last states, o_cur
+//! and o_G; for a policy's action chunk, none.
 //!
 //! Chains are `[B, D, M]` in the normaliser's units. The network is any [`Denoiser`]: the
 //! process knows nothing of its architecture, and the network nothing of the schedule.
@@ -97,6 +98,25 @@ pub fn gaussian(shape: &[usize], rng: &mut ChaCha8Rng, device: &Device) -> Resul
     Ok(Tensor::from_vec(values, shape, device)?)
 }
 
+/// Which positions of the chains are given rather than generated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Held {
+    /// The first and last (o_cur and o_G, of a subgoal chain).
+    Ends,
+    /// None: every position is generated (a policy's action chunk).
+    Nothing,
+}
+
+impl Held {
+    /// The first generated position and how many there are, of chains of `m` positions.
+    fn free(self, m: usize) -> (usize, usize) {
+        match self {
+            Held::Ends => (1, m.saturating_sub(2)),
+            Held::Nothing => (0, m),
+        }
+    }
+}
+
 /// `x` with its first and last positions replaced by those of `ends` (both `[B, D, M]`).
 pub fn inpaint(x: &Tensor, ends: &Tensor) -> Result<Tensor> {
     let m = x.dim(D::Minus1)?;
@@ -105,6 +125,14 @@ pub fn inpaint(x: &Tensor, ends: &Tensor) -> Result<Tensor> {
         &[&ends.narrow(2, 0, 1)?, &middle, &ends.narrow(2, m - 1, 1)?],
         2,
     )?)
+}
+
+/// `x` with the positions `held` names replaced by those of `known` (both `[B, D, M]`).
+fn hold(x: Tensor, known: &Tensor, held: Held) -> Result<Tensor> {
+    match held {
+        Held::Ends => inpaint(&x, known),
+        Held::Nothing => Ok(x),
+    }
 }
 
 /// x_k = √ᾱ_k x₀ + √(1 − ᾱ_k) ε for per-chain steps `k` (1…K).
@@ -129,25 +157,28 @@ pub fn q_sample(
 }
 
 /// The simplified DDPM loss ‖ε − ε̂‖² (or ‖x₀ − x̂₀‖² for [`Prediction::Sample`]), averaged
-/// over the chains' inner positions (the inpainted ends carry no noise to predict), each
-/// chain's share weighted by `weighting` at its level. `x0` `[B, D, M]`, `k` per chain.
+/// over the generated positions (held ones carry no noise to predict), each chain's share
+/// weighted by `weighting` at its level. `x0` `[B, D, M]`, `k` per chain.
+#[allow(clippy::too_many_arguments)]
 pub fn denoising_loss(
     net: &impl Denoiser,
     schedule: &NoiseSchedule,
     x0: &Tensor,
+    held: Held,
     k: &[usize],
     prediction: Prediction,
     weighting: LossWeighting,
     rng: &mut ChaCha8Rng,
 ) -> Result<Tensor> {
     let (_, _, m) = x0.dims3()?;
-    if m < 3 {
+    let (first, free) = held.free(m);
+    if free == 0 {
         return Err(DiffusionError::Shape(format!(
-            "a chain of {m} states has no inner state to learn"
+            "a chain of {m} states holding {held:?} has no state to learn"
         )));
     }
     let noise = gaussian(x0.dims(), rng, x0.device())?;
-    let noisy = inpaint(&q_sample(schedule, x0, &noise, k)?, x0)?;
+    let noisy = hold(q_sample(schedule, x0, &noise, k)?, x0, held)?;
     let steps = Tensor::from_vec(
         k.iter().map(|&k| k as f32).collect::<Vec<_>>(),
         k.len(),
@@ -158,7 +189,7 @@ pub fn denoising_loss(
         Prediction::Epsilon => noise,
         Prediction::Sample => x0.clone(),
     };
-    let squared = (predicted - target)?.narrow(2, 1, m - 2)?.sqr()?;
+    let squared = (predicted - target)?.narrow(2, first, free)?.sqr()?;
     if weighting == LossWeighting::Uniform {
         return Ok(squared.mean_all()?);
     }
@@ -183,7 +214,8 @@ pub enum Sampler {
     Ddim(usize),
 }
 
-/// Samples chains `[B, D, M]` whose ends are those of `ends`, from noise seeded by `seed`.
+/// Samples chains `[B, D, M]` whose `held` positions are those of `known` (the others only
+/// give the shape), from noise seeded by `seed`.
 /// Each step's estimate of x₀ is clamped to ±`clip` (normalised units; the noise estimate is
 /// made consistent with it): early in the reverse process √ᾱ is tiny and x̂₀ would amplify
 /// the network's error without bound. `observe` sees the chain after every step (for tests
@@ -192,7 +224,8 @@ pub enum Sampler {
 pub fn sample(
     net: &impl Denoiser,
     schedule: &NoiseSchedule,
-    ends: &Tensor,
+    known: &Tensor,
+    held: Held,
     sampler: Sampler,
     prediction: Prediction,
     clip: f64,
@@ -200,9 +233,9 @@ pub fn sample(
     observe: &mut dyn FnMut(usize, &Tensor),
 ) -> Result<Tensor> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let device = ends.device();
-    let batch = ends.dim(0)?;
-    let mut x = inpaint(&gaussian(ends.dims(), &mut rng, device)?, ends)?;
+    let device = known.device();
+    let batch = known.dim(0)?;
+    let mut x = hold(gaussian(known.dims(), &mut rng, device)?, known, held)?;
     let k_max = schedule.steps();
     let steps: Vec<usize> = match sampler {
         Sampler::Ddpm => (1..=k_max).rev().collect(),
@@ -236,7 +269,7 @@ pub fn sample(
                     + (&x * ((1.0 - beta).sqrt() * (1.0 - a_prev) / (1.0 - a_bar)))?)?;
                 if k > 1 {
                     let sigma = (beta * (1.0 - a_prev) / (1.0 - a_bar)).sqrt();
-                    (mean + (gaussian(ends.dims(), &mut rng, device)? * sigma)?)?
+                    (mean + (gaussian(known.dims(), &mut rng, device)? * sigma)?)?
                 } else {
                     mean
                 }
@@ -248,7 +281,7 @@ pub fn sample(
                 ((&x0 * a_prev.sqrt())? + (&eps * (1.0 - a_prev).sqrt())?)?
             }
         };
-        x = inpaint(&x, ends)?;
+        x = hold(x, known, held)?;
         observe(k, &x);
     }
     Ok(x)

@@ -17,7 +17,7 @@ use crate::data::{LevelBatch, level_batch};
 use crate::error::{DiffusionError, Result};
 use crate::interpolation::even_positions;
 use crate::model::{DiffuserConfig, Normalization, SubgoalDiffuser, saved_config};
-use crate::process::{LossWeighting, denoising_loss};
+use crate::process::{Held, LossWeighting, denoising_loss};
 use crate::scene::SceneVolume;
 
 /// The checkpoint kind.
@@ -255,6 +255,7 @@ impl<'a> DiffusionTrainer<'a> {
             &self.model.denoiser(&global, &local),
             self.model.schedule(),
             &batch.target,
+            Held::Ends,
             &k,
             self.config.model.prediction,
             self.config.loss_weighting,

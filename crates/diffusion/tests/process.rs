@@ -5,8 +5,8 @@ use candle_core::{Device, Tensor};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use subdiff_diffusion::{
-    Conditioned, LossWeighting, LrSchedule, NoiseSchedule, Prediction, Sampler, ScheduleConfig,
-    TemporalUnet, UnetConfig, denoising_loss, sample,
+    Conditioned, Denoiser, Held, LossWeighting, LrSchedule, NoiseSchedule, Prediction, Sampler,
+    ScheduleConfig, TemporalUnet, UnetConfig, denoising_loss, sample,
 };
 use subdiff_nn::{AdamW, AdamWConfig, Params};
 
@@ -73,6 +73,7 @@ fn sampled_chains_keep_their_ends_at_every_step() {
             &net,
             &schedule,
             &ends,
+            Held::Ends,
             sampler,
             prediction,
             4.0,
@@ -110,6 +111,7 @@ fn sampled_chains_keep_their_ends_at_every_step() {
             &net,
             &schedule,
             &ends,
+            Held::Ends,
             sampler,
             prediction,
             4.0,
@@ -156,6 +158,7 @@ fn training_reduces_the_loss(prediction: Prediction) {
             &net,
             &schedule,
             &x0,
+            Held::Ends,
             &k,
             prediction,
             LossWeighting::Uniform,
@@ -211,6 +214,7 @@ fn a_weighted_loss_weighs_each_chain_by_its_level() {
             &net,
             &schedule,
             &x0,
+            Held::Ends,
             k,
             Prediction::Sample,
             weighting,
@@ -235,4 +239,84 @@ fn a_weighted_loss_weighs_each_chain_by_its_level() {
         (weighted - snr * uniform).abs() <= 1e-4 * uniform,
         "{weighted} vs {snr} × {uniform}"
     );
+}
+
+/// A denoiser that "predicts" a fixed chain, off by one at the first position.
+struct Fixed(Tensor);
+
+impl Denoiser for Fixed {
+    fn predict(&self, _: &Tensor, _: &Tensor) -> subdiff_diffusion::Result<Tensor> {
+        let m = self.0.dim(2)?;
+        let first = (self.0.narrow(2, 0, 1)? + 1.0)?;
+        Ok(Tensor::cat(&[&first, &self.0.narrow(2, 1, m - 1)?], 2)?)
+    }
+}
+
+#[test]
+fn held_positions_are_kept_out_of_the_loss_and_nothing_held_generates_every_position() {
+    let device = Device::Cpu;
+    let schedule = NoiseSchedule::cosine(&ScheduleConfig {
+        steps: 20,
+        ..ScheduleConfig::default()
+    });
+    let x0 = Tensor::arange(0f32, 24.0, &device)
+        .unwrap()
+        .reshape((2, 3, 4))
+        .unwrap();
+    let net = Fixed(x0.clone());
+    let loss = |held| {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        denoising_loss(
+            &net,
+            &schedule,
+            &x0,
+            held,
+            &[3, 7],
+            Prediction::Sample,
+            LossWeighting::Uniform,
+            &mut rng,
+        )
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap()
+    };
+    // Off by one at the first of four positions: nothing there with the ends held, a quarter
+    // with nothing held.
+    assert_eq!(loss(Held::Ends), 0.0);
+    assert!((loss(Held::Nothing) - 0.25).abs() < 1e-6);
+    // Sampling: the ends are the known ones only where held.
+    let known = Tensor::zeros((2, 3, 4), candle_core::DType::F32, &device).unwrap();
+    let ends = |held| {
+        let out = sample(
+            &net,
+            &schedule,
+            &known,
+            held,
+            Sampler::Ddim(4),
+            Prediction::Sample,
+            100.0,
+            3,
+            &mut |_, _| {},
+        )
+        .unwrap();
+        out.narrow(2, 3, 1)
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap()
+    };
+    assert!(ends(Held::Ends).iter().all(|&v| v == 0.0));
+    // Deterministic DDIM from x̂₀ = the fixed chain: its last position, 3, 7, 11, ….
+    let generated = ends(Held::Nothing);
+    let want = x0
+        .narrow(2, 3, 1)
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1::<f32>()
+        .unwrap();
+    for (g, w) in generated.iter().zip(&want) {
+        assert!((g - w).abs() < 1e-3, "{generated:?} against {want:?}");
+    }
 }

@@ -5,7 +5,7 @@ use candle_core::{Device, Tensor};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use subdiff_diffusion::{
-    Denoiser, Result, Sampler, SubgoalDiffuser, even_positions, gaussian, sample,
+    Denoiser, Held, Result, Sampler, SubgoalDiffuser, even_positions, gaussian, sample,
 };
 
 mod reference;
@@ -62,6 +62,7 @@ fn the_shipped_rope_model_samples_the_same_chains_through_the_fused_network() {
                 &Net(net),
                 model.schedule(),
                 &ends,
+                Held::Ends,
                 Sampler::Ddim(10),
                 config.prediction,
                 config.clip_denoised,
