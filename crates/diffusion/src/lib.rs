@@ -89,5 +89,5 @@ pub use scene::{
     farthest_point_sampling, point_distances,
 };
 pub use schedule::{NoiseSchedule, ScheduleConfig};
-pub use train::{DiffusionTrainer, KIND, LrSchedule, TrainConfig, export};
+pub use train::{DiffusionTrainer, KIND, LrSchedule, TrainConfig, check_batch_and_ema, export};
 pub use unet::{TemporalUnet, UnetConfig};

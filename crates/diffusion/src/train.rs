@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use subdiff_dataset::Dataset;
 use subdiff_nn::checkpoint::{self, Origin};
-use subdiff_nn::{AdamW, AdamWConfig, Ema, Normalizer, Params};
+use subdiff_nn::{AdamWConfig, Normalizer, Params, Training};
 
 use crate::data::{LevelBatch, level_batch};
 use crate::error::{DiffusionError, Result};
@@ -97,29 +97,30 @@ impl TrainConfig {
     pub fn validate(&self) -> Result<()> {
         self.model.validate()?;
         self.optimizer.validate()?;
-        if self.batch_size == 0 || self.batch_size > 1 << 16 {
-            return Err(DiffusionError::Config(format!(
-                "batch_size must be in 1..={}, got {}",
-                1 << 16,
-                self.batch_size
-            )));
-        }
-        if !(0.0..=1.0).contains(&self.ema_decay) {
-            return Err(DiffusionError::Config(format!(
-                "ema_decay must be in [0, 1], got {}",
-                self.ema_decay
-            )));
-        }
-        Ok(())
+        check_batch_and_ema(self.batch_size, self.ema_decay).map_err(DiffusionError::Config)
     }
+}
+
+/// Checks a trainer's batch size (1 to 65,536) and EMA decay (in [0, 1]); the problem, if
+/// either is out of range.
+pub fn check_batch_and_ema(batch_size: usize, ema_decay: f64) -> std::result::Result<(), String> {
+    if batch_size == 0 || batch_size > 1 << 16 {
+        return Err(format!(
+            "batch_size must be in 1..={}, got {batch_size}",
+            1 << 16
+        ));
+    }
+    if !(0.0..=1.0).contains(&ema_decay) {
+        return Err(format!("ema_decay must be in [0, 1], got {ema_decay}"));
+    }
+    Ok(())
 }
 
 /// A diffuser being trained.
 pub struct DiffusionTrainer<'a> {
     config: TrainConfig,
     model: SubgoalDiffuser,
-    optimizer: AdamW,
-    ema: Ema,
+    training: Training,
     dataset: &'a Dataset,
     /// What the checkpoints record they were trained for: the dataset's task and model.
     origin: Origin,
@@ -178,13 +179,11 @@ impl<'a> DiffusionTrainer<'a> {
             Normalization::Range => Normalizer::fit_range(states, d, 1e-3),
         };
         let model = SubgoalDiffuser::new(&config.model, normalizer, params)?;
-        let optimizer = AdamW::new(config.optimizer.clone(), model.unet().params())?;
-        let ema = Ema::new(model.unet().params())?;
+        let training = Training::new(config.optimizer.clone(), model.unet().params())?;
         Ok(Self {
             config: config.clone(),
             model,
-            optimizer,
-            ema,
+            training,
             dataset,
             origin: Origin::new(&dataset.meta().task, dataset.meta().model.as_deref()),
             ids,
@@ -229,7 +228,7 @@ impl<'a> DiffusionTrainer<'a> {
     /// One step; returns the batch's denoising loss.
     pub fn step(&mut self) -> Result<f32> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed);
-        rng.set_stream(self.optimizer.steps() + 1);
+        rng.set_stream(self.training.steps() + 1);
         let batch = level_batch(
             &self.model,
             self.dataset,
@@ -261,13 +260,11 @@ impl<'a> DiffusionTrainer<'a> {
             self.config.loss_weighting,
             &mut rng,
         )?;
-        let step = self.optimizer.steps();
+        let step = self.training.steps();
         // (A constant schedule's factor is exactly 1: the rate is the optimiser's, bit for bit.)
         let factor = self.config.lr_schedule.factor(step, self.config.steps);
-        self.optimizer
+        self.training
             .set_learning_rate(self.config.optimizer.learning_rate * factor);
-        self.optimizer
-            .step(self.model.unet().params(), &loss.backward()?)?;
         let decay = if self.config.ema_warmup {
             self.config
                 .ema_decay
@@ -275,7 +272,8 @@ impl<'a> DiffusionTrainer<'a> {
         } else {
             self.config.ema_decay
         };
-        self.ema.update(self.model.unet().params(), decay)?;
+        self.training
+            .step(self.model.unet().params(), &loss, decay)?;
         Ok(loss.to_scalar::<f32>()?)
     }
 
@@ -286,7 +284,7 @@ impl<'a> DiffusionTrainer<'a> {
 
     /// Steps taken.
     pub fn steps(&self) -> u64 {
-        self.optimizer.steps()
+        self.training.steps()
     }
 
     /// The model being trained (its current weights).
@@ -305,25 +303,20 @@ impl<'a> DiffusionTrainer<'a> {
         model
             .unet()
             .params()
-            .load(self.ema.averages(), "")
+            .load(self.training.ema().averages(), "")
             .map_err(DiffusionError::Config)?;
         Ok(model)
     }
 
     /// The EMA weights by name.
     pub fn ema(&self) -> &BTreeMap<String, Tensor> {
-        self.ema.averages()
+        self.training.ema().averages()
     }
 
     /// Saves weights, EMA (`ema.<name>`), optimiser moments, normaliser and config to `dir`.
     pub fn save(&self, dir: &Path) -> Result<()> {
         let params = self.model.unet().params();
-        let mut tensors: Vec<(String, Tensor)> = params
-            .vars()
-            .map(|(n, v)| (n.to_string(), v.as_tensor().clone()))
-            .collect();
-        tensors.extend(self.ema.named_tensors());
-        tensors.extend(self.optimizer.state()?);
+        let mut tensors = self.training.tensors(params)?;
         tensors.extend(self.model.normalizer().named_tensors(params.device())?);
         let config = toml::Table::try_from(&self.config).expect("configs serialise");
         let step = self.steps();
@@ -351,12 +344,9 @@ impl<'a> DiffusionTrainer<'a> {
         let params = Params::new(config.seed, device).with_limit(saved.scalars());
         let mut trainer = Self::with_params(&config, dataset, ids, params)?;
         saved.ensure_origin(dir, &trainer.origin)?;
-        let params = trainer.model.unet().params();
-        params.load(&saved.tensors, "").map_err(mismatch)?;
-        trainer.ema.restore(&saved.tensors).map_err(mismatch)?;
         trainer
-            .optimizer
-            .restore(saved.step, &saved.tensors)
+            .training
+            .restore(trainer.model.unet().params(), saved.step, &saved.tensors)
             .map_err(mismatch)?;
         trainer
             .model

@@ -4,7 +4,7 @@
 //! - [`Params`]: named parameters initialised from a seeded stream (candle's CPU generator
 //!   cannot be seeded), in name order;
 //! - [`AdamW`]: with explicit weight decay and saveable moments; [`Ema`], an average of the
-//!   weights paired with them by name;
+//!   weights paired with them by name; [`Training`], both with their part of a checkpoint;
 //! - [`Normalizer`]: per-feature statistics stored with the model;
 //! - [`checkpoint`]: safetensors + TOML with a format version, written atomically;
 //! - [`mish`] and [`group_norm`]: fused ops (one pass forward, one back), Mish's gradient
@@ -49,6 +49,7 @@ mod kernel;
 mod norm;
 mod normalizer;
 mod params;
+mod training;
 
 pub use activation::mish;
 pub use adamw::{AdamW, AdamWConfig};
@@ -59,3 +60,4 @@ pub use error::{NnError, Result};
 pub use norm::group_norm;
 pub use normalizer::Normalizer;
 pub use params::Params;
+pub use training::Training;

@@ -90,10 +90,16 @@ impl Normalizer {
 
     /// The statistics as checkpoint tensors, `normalizer.mean` and `normalizer.std`.
     pub fn named_tensors(&self, device: &Device) -> Result<Vec<(String, Tensor)>> {
+        self.named_tensors_as("normalizer", device)
+    }
+
+    /// The statistics as checkpoint tensors `<prefix>.mean` and `<prefix>.std` (for a model
+    /// with more than one normaliser).
+    pub fn named_tensors_as(&self, prefix: &str, device: &Device) -> Result<Vec<(String, Tensor)>> {
         let (mean, std) = self.tensors(device)?;
         Ok(vec![
-            ("normalizer.mean".into(), mean),
-            ("normalizer.std".into(), std),
+            (format!("{prefix}.mean"), mean),
+            (format!("{prefix}.std"), std),
         ])
     }
 
@@ -102,6 +108,14 @@ impl Normalizer {
     pub fn from_named(
         tensors: &std::collections::BTreeMap<String, Tensor>,
     ) -> Result<Self, String> {
+        Self::from_named_as(tensors, "normalizer")
+    }
+
+    /// Reads the statistics saved by [`Self::named_tensors_as`] with `prefix`.
+    pub fn from_named_as(
+        tensors: &std::collections::BTreeMap<String, Tensor>,
+        prefix: &str,
+    ) -> Result<Self, String> {
         let read = |name: &str| -> Result<Vec<f32>, String> {
             tensors
                 .get(name)
@@ -109,7 +123,10 @@ impl Normalizer {
                 .to_vec1::<f32>()
                 .map_err(|e| format!("`{name}`: {e}"))
         };
-        let (mean, std) = (read("normalizer.mean")?, read("normalizer.std")?);
+        let (mean, std) = (
+            read(&format!("{prefix}.mean"))?,
+            read(&format!("{prefix}.std"))?,
+        );
         if mean.len() != std.len()
             || !mean.iter().all(|m| m.is_finite())
             || !std.iter().all(|s| s.is_finite() && *s > 0.0)

@@ -1,0 +1,302 @@
+//! Diffusion Policy (Chi et al., 2023), goal-conditioned: a DDPM over a chunk of the next
+//! `horizon` gripper actions, the temporal U-Net FiLM-conditioned on the last `observations`
+//! observations (keypoints and gripper) and the goal keypoints; DDIM at inference, the first
+//! `execute` actions executed before the next chunk. No held positions: every action of the
+//! chunk is generated ([`Held::Nothing`]).
+
+mod hindsight;
+mod train;
+
+use std::path::Path;
+
+use candle_core::{Device, Tensor};
+use serde::{Deserialize, Serialize};
+use subdiff_diffusion::{
+    Conditioned, Held, NoiseSchedule, Prediction, Sampler, ScheduleConfig, TemporalUnet,
+    UnetConfig, sample,
+};
+use subdiff_nn::{Normalizer, Params};
+
+use crate::error::{BaselineError, Result};
+
+pub use hindsight::{HindsightBatch, hindsight_batch};
+pub use train::{KIND, PolicyTrainConfig, PolicyTrainer, export};
+
+/// The policy's shape and sampling.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PolicyConfig {
+    /// Actions predicted per chunk (Chi et al.: 16).
+    pub horizon: usize,
+    /// Of them, executed before the next chunk (8).
+    pub execute: usize,
+    /// Observations conditioned on, the latest ones (2).
+    pub observations: usize,
+    /// The network: `state_dim` is the action's 3, `global_dim` the observations' and the
+    /// goal's features (set from the dataset by the trainer), no per-position conditioning.
+    pub unet: UnetConfig,
+    /// The noise schedule (100 steps).
+    pub schedule: ScheduleConfig,
+    /// What the network predicts (ε, Chi et al.'s choice).
+    pub prediction: Prediction,
+    /// x̂₀ clamped to ±this at every reverse step (normalised units).
+    pub clip_denoised: f64,
+    /// DDIM steps at inference.
+    pub ddim_steps: usize,
+}
+
+impl Default for PolicyConfig {
+    fn default() -> Self {
+        Self {
+            horizon: 16,
+            execute: 8,
+            observations: 2,
+            unet: UnetConfig {
+                state_dim: 3,
+                local_dim: 0,
+                global_dim: 2 * 33 + 30,
+                dim: 64,
+                dim_mults: vec![1, 2, 4],
+                kernel: 5,
+                groups: 8,
+            },
+            schedule: ScheduleConfig::default(),
+            prediction: Prediction::Epsilon,
+            clip_denoised: 1.0,
+            ddim_steps: 10,
+        }
+    }
+}
+
+impl PolicyConfig {
+    /// Checks the fields.
+    pub fn validate(&self) -> Result<()> {
+        let fail = |m: String| Err(BaselineError::Config(m));
+        if self.horizon == 0 || !(1..=self.horizon).contains(&self.execute) {
+            return fail(format!(
+                "horizon must be positive and execute in 1..=horizon, got {} and {}",
+                self.horizon, self.execute
+            ));
+        }
+        if self.observations == 0 || self.ddim_steps == 0 {
+            return fail("observations and ddim_steps must be positive".into());
+        }
+        if self.unet.state_dim != 3 || self.unet.local_dim != 0 {
+            return fail(format!(
+                "the network generates 3-D actions with no per-position conditioning \
+                 (state_dim = 3, local_dim = 0), got {} and {}",
+                self.unet.state_dim, self.unet.local_dim
+            ));
+        }
+        if self.clip_denoised.is_nan() || self.clip_denoised <= 0.0 {
+            return fail(format!(
+                "clip_denoised must be positive, got {}",
+                self.clip_denoised
+            ));
+        }
+        self.unet.validate()?;
+        Ok(())
+    }
+
+    /// The conditioning features for `d` keypoint coordinates: the observations' (d + 3
+    /// each) and the goal's d.
+    pub fn global_dim(&self, d: usize) -> usize {
+        self.observations * (d + 3) + d
+    }
+}
+
+/// The normalisers of what the policy reads and writes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyNormalizers {
+    /// Keypoints (of the observations and the goal), D.
+    pub keypoints: Normalizer,
+    /// The gripper's position, 3.
+    pub gripper: Normalizer,
+    /// The actions, 3.
+    pub action: Normalizer,
+}
+
+impl PolicyNormalizers {
+    const NAMES: [&'static str; 3] = ["keypoints", "gripper", "action"];
+
+    fn named_tensors(&self, device: &Device) -> Result<Vec<(String, Tensor)>> {
+        let mut tensors = Vec::new();
+        for (name, n) in Self::NAMES
+            .iter()
+            .zip([&self.keypoints, &self.gripper, &self.action])
+        {
+            tensors.extend(n.named_tensors_as(name, device)?);
+        }
+        Ok(tensors)
+    }
+
+    fn from_named(
+        tensors: &std::collections::BTreeMap<String, Tensor>,
+    ) -> std::result::Result<Self, String> {
+        let [keypoints, gripper, action] =
+            Self::NAMES.map(|name| Normalizer::from_named_as(tensors, name));
+        Ok(Self {
+            keypoints: keypoints?,
+            gripper: gripper?,
+            action: action?,
+        })
+    }
+}
+
+/// The trained policy.
+pub struct DiffusionPolicy {
+    config: PolicyConfig,
+    unet: TemporalUnet,
+    normalizers: PolicyNormalizers,
+    schedule: NoiseSchedule,
+}
+
+impl DiffusionPolicy {
+    /// A policy of `config` with `normalizers`, its network's parameters drawn from `params`.
+    pub fn new(
+        config: &PolicyConfig,
+        normalizers: PolicyNormalizers,
+        params: Params,
+    ) -> Result<Self> {
+        config.validate()?;
+        let d = normalizers.keypoints.dim();
+        if config.unet.global_dim != config.global_dim(d)
+            || normalizers.gripper.dim() != 3
+            || normalizers.action.dim() != 3
+        {
+            return Err(BaselineError::Config(format!(
+                "global_dim {} for {d} keypoint coordinates (want {}), normalisers of {} and {} \
+                 for the gripper and the action (want 3)",
+                config.unet.global_dim,
+                config.global_dim(d),
+                normalizers.gripper.dim(),
+                normalizers.action.dim()
+            )));
+        }
+        Ok(Self {
+            unet: TemporalUnet::new(&config.unet, params)?,
+            schedule: NoiseSchedule::cosine(&config.schedule),
+            config: config.clone(),
+            normalizers,
+        })
+    }
+
+    /// The config.
+    pub fn config(&self) -> &PolicyConfig {
+        &self.config
+    }
+
+    /// The network.
+    pub fn unet(&self) -> &TemporalUnet {
+        &self.unet
+    }
+
+    /// The normalisers.
+    pub fn normalizers(&self) -> &PolicyNormalizers {
+        &self.normalizers
+    }
+
+    /// The noise schedule.
+    pub fn schedule(&self) -> &NoiseSchedule {
+        &self.schedule
+    }
+
+    /// The conditioning `[B, G]` of observation histories — keypoints `[B, n, D]` and gripper
+    /// positions `[B, n, 3]`, oldest first — and goal keypoints `[B, D]`, all in metres.
+    pub fn conditioning(
+        &self,
+        keypoints: &Tensor,
+        gripper: &Tensor,
+        goal: &Tensor,
+    ) -> Result<Tensor> {
+        let b = goal.dim(0)?;
+        let observed = Tensor::cat(
+            &[
+                &self.normalizers.keypoints.normalize(keypoints)?,
+                &self.normalizers.gripper.normalize(gripper)?,
+            ],
+            2,
+        )?
+        .reshape((b, ()))?;
+        let goal = self.normalizers.keypoints.normalize(goal)?;
+        Ok(Tensor::cat(&[&observed, &goal], 1)?)
+    }
+
+    /// Samples a chunk of `horizon` actions (metres) from `history` — the latest
+    /// `observations` observations, oldest first, each the keypoints (D values) then the
+    /// gripper (3) — towards the goal keypoints `goal`, from the noise of `seed`.
+    pub fn act(&self, history: &[Vec<f32>], goal: &[f32], seed: u64) -> Result<Vec<[f32; 3]>> {
+        let (n, d) = (self.config.observations, self.normalizers.keypoints.dim());
+        if history.len() != n || history.iter().any(|o| o.len() != d + 3) || goal.len() != d {
+            return Err(BaselineError::Shape(format!(
+                "the policy reads {n} observations of {} values and a goal of {d}, got {} \
+                 observations and a goal of {}",
+                d + 3,
+                history.len(),
+                goal.len()
+            )));
+        }
+        let device = self.unet.params().device().clone();
+        let keypoints: Vec<f32> = history.iter().flat_map(|o| o[..d].to_vec()).collect();
+        let gripper: Vec<f32> = history.iter().flat_map(|o| o[d..].to_vec()).collect();
+        let global = self.conditioning(
+            &Tensor::from_vec(keypoints, (1, n, d), &device)?,
+            &Tensor::from_vec(gripper, (1, n, 3), &device)?,
+            &Tensor::from_vec(goal.to_vec(), (1, d), &device)?,
+        )?;
+        let net = Conditioned {
+            unet: &self.unet,
+            global: &global,
+            local: None,
+        };
+        let shape = Tensor::zeros(
+            (1, 3, self.config.horizon),
+            candle_core::DType::F32,
+            &device,
+        )?;
+        let chunk = sample(
+            &net,
+            &self.schedule,
+            &shape,
+            Held::Nothing,
+            Sampler::Ddim(self.config.ddim_steps),
+            self.config.prediction,
+            self.config.clip_denoised,
+            seed,
+            &mut |_, _| {},
+        )?;
+        let actions = self
+            .normalizers
+            .action
+            .denormalize(&chunk.transpose(1, 2)?.contiguous()?)?
+            .squeeze(0)?
+            .to_vec2::<f32>()?;
+        Ok(actions.into_iter().map(|a| [a[0], a[1], a[2]]).collect())
+    }
+
+    /// The policy saved in the checkpoint folder `dir` (a training checkpoint or its inference
+    /// export), with its EMA weights.
+    pub fn load(dir: &Path, device: &Device) -> Result<Self> {
+        let (saved, config) = train::read_checkpoint(dir, device)?;
+        let mismatch = |p: String| BaselineError::Config(format!("{}: {p}", dir.display()));
+        let normalizers = PolicyNormalizers::from_named(&saved.tensors).map_err(mismatch)?;
+        // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
+        let params = Params::new(config.seed, device).with_limit(saved.scalars());
+        let policy =
+            Self::new(&config.model, normalizers, params).map_err(|e| mismatch(e.to_string()))?;
+        policy
+            .unet
+            .params()
+            .load(&saved.tensors, "ema.")
+            .map_err(mismatch)?;
+        Ok(policy)
+    }
+
+    pub(crate) fn set_normalizers(&mut self, normalizers: PolicyNormalizers) {
+        self.normalizers = normalizers;
+    }
+
+    pub(crate) fn normalizer_tensors(&self) -> Result<Vec<(String, Tensor)>> {
+        self.normalizers.named_tensors(self.unet.params().device())
+    }
+}

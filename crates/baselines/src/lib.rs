@@ -1,0 +1,56 @@
+//! The paper's learned baselines (its Baselines section), trained on the same random-policy
+//! dataset as the Subgoal Diffuser and with the same diffusion process and network
+//! (`subdiff-diffusion`): no simulator here.
+//!
+//! - [`DiffusionPolicy`] (Chi et al., 2023), goal-conditioned with hindsight relabelling: a
+//!   DDPM over chunks of the next 16 gripper actions, FiLM-conditioned on the last two
+//!   observations and the goal; [`PolicyTrainer`] trains it ([`hindsight_batch`]), with an EMA
+//!   of the weights and exact resumption; [`DiffusionPolicy::act`] samples a chunk by DDIM.
+//!
+//! ```
+//! use candle_core::Device;
+//! use subdiff_baselines::{PolicyTrainConfig, PolicyTrainer};
+//! use subdiff_dataset::{Dataset, DatasetMeta, Trajectory};
+//!
+//! // Four trajectories of one keypoint (D = 3) pushed along x, 20 steps each.
+//! let meta = DatasetMeta {
+//!     task: "push".into(), timestep: 0.02, substeps: 1, seed: 0,
+//!     keypoint_names: vec!["k0".into()],
+//!     model: None,
+//! };
+//! let mut dataset = Dataset::new(meta, 20, 0)?;
+//! for id in 0..4u64 {
+//!     let keypoints = (0..=20).flat_map(|t| [0.01 * t as f64, 0.1 * id as f64, 0.0]).collect();
+//!     let gripper = (0..=20).flat_map(|t| [0.01 * t as f64 - 0.05, 0.1 * id as f64, 0.0]).collect();
+//!     let actions = (0..20).flat_map(|_| [0.01, 0.0, 0.0]).collect();
+//!     dataset.push(&Trajectory { id, keypoints, gripper, actions, obstacles: vec![] })?;
+//! }
+//!
+//! // A small network (the defaults are Chi et al.'s shape at our sizes).
+//! let mut config = PolicyTrainConfig::default();
+//! config.model.unet.dim = 8;
+//! config.model.unet.dim_mults = vec![1, 2];
+//! config.model.unet.groups = 4;
+//! config.batch_size = 4;
+//! let mut trainer = PolicyTrainer::new(&config, &dataset, (0..4).collect(), &Device::Cpu)?;
+//! for _ in 0..3 {
+//!     assert!(trainer.step()?.is_finite());
+//! }
+//!
+//! // A chunk of 16 actions from the last two observations (keypoint, then gripper).
+//! let policy = trainer.ema_policy()?;
+//! let history = vec![vec![0.0, 0.0, 0.0, -0.05, 0.0, 0.0], vec![0.01, 0.0, 0.0, -0.04, 0.0, 0.0]];
+//! let chunk = policy.act(&history, &[0.15, 0.0, 0.0], 7)?;
+//! assert_eq!(chunk.len(), 16);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![warn(missing_docs)]
+
+mod diffusion_policy;
+mod error;
+
+pub use diffusion_policy::{
+    DiffusionPolicy, HindsightBatch, KIND as POLICY_KIND, PolicyConfig, PolicyNormalizers,
+    PolicyTrainConfig, PolicyTrainer, export as export_policy, hindsight_batch,
+};
+pub use error::{BaselineError, Result};
