@@ -51,6 +51,6 @@ mod error;
 
 pub use diffusion_policy::{
     DiffusionPolicy, HindsightBatch, KIND as POLICY_KIND, PolicyConfig, PolicyNormalizers,
-    PolicyTrainConfig, PolicyTrainer, export as export_policy, hindsight_batch,
+    PolicyTrainConfig, PolicyTrainer, PolicyUnet, export as export_policy, hindsight_batch,
 };
 pub use error::{BaselineError, Result};

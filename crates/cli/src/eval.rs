@@ -85,7 +85,7 @@ pub fn steps_bar(total: u64) -> ProgressBar {
 
 /// The models `method` needs from `dir`, refused if made for another task or simulation.
 pub fn load_models(dir: &Path, method: Method, task: &dyn Task) -> Result<Models> {
-    origin::check_models(dir, &origin::folders(method), task)?;
+    origin::check_models(dir, method.folders(), task)?;
     Models::load(dir, method).with_context(|| format!("loading the models of {method}"))
 }
 

@@ -1,12 +1,14 @@
 //! `subdiff export`: a training run's inference export, what the planner needs and nothing
 //! else (EMA weights, normalisers, configs; no optimiser moments), with a `provenance.toml`
-//! naming the command, the training config and the commit that made it.
+//! naming the command, the training config and the commit that made it: in the export folder
+//! for the Subgoal Diffuser's two models, in `diffusion-policy/` for the baseline.
 
 use std::path::PathBuf;
 use std::process::Command;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
+use subdiff_planner::Method;
 
 use crate::report;
 use crate::train::default_run;
@@ -29,6 +31,10 @@ pub struct ExportArgs {
     /// The export folder (e.g. assets/checkpoints/<task>).
     #[arg(long)]
     out: PathBuf,
+    /// Whose models: subgoal-diffuser (`diffuser/` and `reachability/`) or diffusion-policy
+    /// (`diffusion-policy/`).
+    #[arg(long, default_value = "subgoal-diffuser")]
+    method: Method,
 }
 
 #[derive(Serialize)]
@@ -36,29 +42,50 @@ struct Provenance {
     task: String,
     trained_with: String,
     commit: String,
-    diffuser_step: u64,
-    reachability_step: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    diffuser_step: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reachability_step: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    policy_step: Option<u64>,
     config_file: String,
     config: String,
 }
 
-/// Exports both models and writes the provenance.
+/// Exports the method's models and writes the provenance.
 pub fn run(args: &ExportArgs) -> Result<()> {
+    let folders = args.method.folders();
+    anyhow::ensure!(
+        !folders.is_empty(),
+        "{} has no trained model to export",
+        args.method
+    );
     let run = args.run.clone().unwrap_or_else(|| default_run(&args.task));
     let config = std::fs::read_to_string(&args.config)
         .with_context(|| format!("reading {}", args.config.display()))?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    subdiff_diffusion::export(&run.join("diffuser"), &args.out.join("diffuser"))?;
-    subdiff_reachability::export(&run.join("reachability"), &args.out.join("reachability"))?;
-    let step = |stage: &str| -> Result<u64> {
+    for &folder in folders {
+        let (from, to) = (run.join(folder), args.out.join(folder));
+        match folder {
+            "diffuser" => subdiff_diffusion::export(&from, &to)?,
+            "reachability" => subdiff_reachability::export(&from, &to)?,
+            _ => subdiff_baselines::export_policy(&from, &to)?,
+        }
+    }
+    let step = |stage: &str| -> Result<Option<u64>> {
+        if !folders.contains(&stage) {
+            return Ok(None);
+        }
         let path = args.out.join(stage).join("checkpoint.toml");
         let header: toml::Table = toml::from_str(&std::fs::read_to_string(&path)?)
             .with_context(|| format!("{}", path.display()))?;
-        Ok(header
-            .get("step")
-            .and_then(toml::Value::as_integer)
-            .unwrap_or(0) as u64)
+        Ok(Some(
+            header
+                .get("step")
+                .and_then(toml::Value::as_integer)
+                .unwrap_or(0) as u64,
+        ))
     };
     let commit = Command::new("git")
         .args(["rev-parse", "HEAD"])
@@ -75,17 +102,24 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         commit,
         diffuser_step: step("diffuser")?,
         reachability_step: step("reachability")?,
+        policy_step: step("diffusion-policy")?,
         config_file: args.config.display().to_string(),
         config,
     };
-    let path = args.out.join("provenance.toml");
+    let path = match args.method {
+        Method::SubgoalDiffuser => args.out.join("provenance.toml"),
+        _ => args.out.join(folders[0]).join("provenance.toml"),
+    };
     report::atomic_write(&path, toml::to_string(&provenance)?.as_bytes())?;
+    let steps: Vec<String> = folders
+        .iter()
+        .map(|f| format!("{f} at step {}", step(f).ok().flatten().unwrap_or(0)))
+        .collect();
     say!(
-        "exported {} to {} (diffuser at step {}, reachability at step {}); provenance in {}",
+        "exported {} to {} ({}); provenance in {}",
         run.display(),
         args.out.display(),
-        provenance.diffuser_step,
-        provenance.reachability_step,
+        steps.join(", "),
         path.display()
     );
     Ok(())

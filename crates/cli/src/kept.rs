@@ -16,7 +16,7 @@ use sha2::{Digest, Sha256};
 use subdiff_planner::{Method, PlannerConfig};
 use subdiff_tasks::{EpisodeRecord, Task, TestPair};
 
-use crate::{episode_plot, origin, report};
+use crate::{episode_plot, report};
 
 /// The results format: bump it when what an episode records, or how it runs, changes.
 pub const RESULTS_FORMAT: u32 = 1;
@@ -72,7 +72,7 @@ impl Keeper {
     ) -> Result<Self> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let mut models = BTreeMap::new();
-        for folder in origin::folders(method) {
+        for folder in method.folders() {
             let hash = subdiff_nn::checkpoint::content_hash(&models_dir.join(folder))?;
             models.insert(folder.to_string(), hash);
         }

@@ -6,17 +6,7 @@ use std::path::Path;
 use anyhow::{Result, anyhow};
 use subdiff_dataset::Dataset;
 use subdiff_nn::checkpoint::{self, Origin};
-use subdiff_planner::Method;
 use subdiff_tasks::Task;
-
-/// The checkpoint folders `method` loads from a models folder.
-pub fn folders(method: Method) -> Vec<&'static str> {
-    let (diffuser, reachability) = method.needs();
-    [("diffuser", diffuser), ("reachability", reachability)]
-        .into_iter()
-        .filter_map(|(folder, needed)| needed.then_some(folder))
-        .collect()
-}
 
 /// The origin of what is made for `task` today: its name and its model's fingerprint.
 pub fn expected(task: &dyn Task) -> Origin {

@@ -1,6 +1,7 @@
-//! `subdiff train`: trains the reachability model, then the subgoal diffuser, from a dataset,
-//! each with a progress bar, a loss curve (`losses.csv`, `losses.png`), checkpoints and resumption; prints
-//! the reachability evaluation on held-out trajectories.
+//! `subdiff train`: trains the reachability model, then the subgoal diffuser, from a dataset
+//! (or, with `--method diffusion-policy`, the Diffusion Policy baseline), each with a progress
+//! bar, a loss curve (`losses.csv`, `losses.png`), checkpoints and resumption; prints the
+//! reachability evaluation on held-out trajectories.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -9,11 +10,13 @@ use anyhow::{Context, Result};
 use candle_core::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Deserialize;
+use subdiff_baselines::{PolicyTrainConfig, PolicyTrainer};
 use subdiff_dataset::Dataset;
 use subdiff_diffusion::{
     CloudSpec, DiffusionTrainer, GlobalScene, LocalScene, SceneConfig,
     TrainConfig as DiffusionTrainConfig, VolumeSpec,
 };
+use subdiff_planner::Method;
 use subdiff_reachability::{ReachabilityConfig, Trainer, evaluate, split};
 use subdiff_tasks::{Task, task_by_name};
 
@@ -44,6 +47,11 @@ pub struct TrainArgs {
     /// task's.
     #[arg(long, value_enum)]
     scene: Option<SceneChoice>,
+    /// What to train: subgoal-diffuser (the reachability model, then the diffuser: the
+    /// paper's method) or diffusion-policy (the baseline, into <out>/diffusion-policy, on the
+    /// same training trajectories).
+    #[arg(long, default_value = "subgoal-diffuser")]
+    method: Method,
 }
 
 /// Which scene encoders the diffuser has.
@@ -102,6 +110,9 @@ struct TrainConfig {
     /// The subgoal diffuser (its state and global sizes follow the dataset).
     #[serde(default)]
     diffusion: DiffusionTrainConfig,
+    /// The Diffusion Policy baseline (its conditioning size follows the dataset).
+    #[serde(default)]
+    policy: PolicyTrainConfig,
 }
 
 /// A task's training run when no folder is named: `runs/train/<task>`.
@@ -148,6 +159,17 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         .reachability
         .validate()
         .map_err(|p| anyhow::anyhow!("{}: reachability: {p}", config_path.display()))?;
+    let out = args.out.clone().unwrap_or_else(|| default_run(&args.task));
+    match args.method {
+        Method::SubgoalDiffuser => {}
+        Method::DiffusionPolicy => {
+            return train_policy(&config, &config_path, &dataset, &dataset_path, &out);
+        }
+        other => anyhow::bail!(
+            "{other} has no trained model of its own (train trains subgoal-diffuser or \
+             diffusion-policy)"
+        ),
+    }
     // The diffuser, on the same training trajectories; its state size follows the dataset.
     let mut diffusion = config.diffusion.clone();
     let d = dataset.num_keypoints() * 3;
@@ -160,7 +182,6 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         .validate()
         .with_context(|| format!("{}: diffusion", config_path.display()))?;
 
-    let out = args.out.clone().unwrap_or_else(|| default_run(&args.task));
     let reachability_dir = out.join("reachability");
     let device = Device::Cpu;
     let mut trainer = if reachability_dir.join("checkpoint.toml").exists() {
@@ -271,7 +292,55 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
-/// A model being trained step by step.
+/// Trains (or resumes) the Diffusion Policy in `<out>/diffusion-policy` on the trajectories
+/// the diffuser trains on (the reachability split's).
+fn train_policy(
+    config: &TrainConfig,
+    config_path: &Path,
+    dataset: &Dataset,
+    dataset_path: &Path,
+    out: &Path,
+) -> Result<()> {
+    let policy = config.policy.clone();
+    policy
+        .validate()
+        .with_context(|| format!("{}: policy", config_path.display()))?;
+    let ids = split(dataset, config.reachability.holdout_every, false);
+    let dir = out.join("diffusion-policy");
+    let device = Device::Cpu;
+    let mut trainer = if dir.join("checkpoint.toml").exists() {
+        let trainer = PolicyTrainer::resume(&dir, dataset, ids, &device)?;
+        let saved = PolicyTrainConfig {
+            steps: policy.steps,
+            ..trainer.config().clone()
+        };
+        ensure_same_run(&dir, saved == policy, config_path)?;
+        say!("resuming {} at step {}", dir.display(), trainer.steps());
+        trainer
+    } else {
+        PolicyTrainer::new(&policy, dataset, ids, &device)
+            .with_context(|| format!("{}", dataset_path.display()))?
+    };
+    let model = &policy.model;
+    say!(
+        "diffusion policy: {} parameters, chunks of {} actions ({} executed) after {} observations, {} steps of {} samples from {}",
+        trainer.policy().unet().params().count(),
+        model.horizon,
+        model.execute,
+        model.observations,
+        policy.steps,
+        policy.batch_size,
+        dataset_path.display()
+    );
+    run_stage(
+        "diffusion-policy",
+        &mut trainer,
+        &dir,
+        policy.steps as u64,
+        config.checkpoint_every,
+    )
+}
+
 /// A run resumes only with the config it started with; its steps may grow.
 fn ensure_same_run(dir: &Path, same: bool, config_path: &Path) -> Result<()> {
     anyhow::ensure!(
@@ -283,6 +352,7 @@ fn ensure_same_run(dir: &Path, same: bool, config_path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// A model being trained step by step.
 trait Stage {
     fn steps(&self) -> u64;
     fn step(&mut self) -> Result<f32>;
@@ -310,6 +380,18 @@ impl Stage for DiffusionTrainer<'_> {
     }
     fn save(&self, dir: &Path) -> Result<()> {
         Ok(DiffusionTrainer::save(self, dir)?)
+    }
+}
+
+impl Stage for PolicyTrainer<'_> {
+    fn steps(&self) -> u64 {
+        PolicyTrainer::steps(self)
+    }
+    fn step(&mut self) -> Result<f32> {
+        Ok(PolicyTrainer::step(self)?)
+    }
+    fn save(&self, dir: &Path) -> Result<()> {
+        Ok(PolicyTrainer::save(self, dir)?)
     }
 }
 
@@ -396,6 +478,9 @@ mod tests {
             default.diffusion.model.prediction
         );
         assert_eq!(quick.reachability.bins, default.reachability.bins);
+        assert_eq!((quick.policy.steps, quick.policy.model.unet.dim), (30, 16));
+        assert_eq!(quick.policy.model.horizon, 16);
+        assert_eq!(default.policy.optimizer.learning_rate, 1e-4);
 
         // One field deep in a table, with the rest of that table kept.
         let one = dir.path().join("one.toml");

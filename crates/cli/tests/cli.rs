@@ -206,22 +206,27 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
 
     // The inference export: smaller than the run (no moments), with its provenance.
     let export = path("export");
-    let run = subdiff(
-        &[
+    let export_method = |method: &str| {
+        let trained_with =
+            format!("subdiff train --method {method} --config assets/configs/quick.toml");
+        let args = [
             "export",
             "--task",
             "rope",
+            "--method",
+            method,
             "--run",
             &run_dir,
             "--trained-with",
-            "subdiff train --config assets/configs/quick.toml",
+            &trained_with,
             "--config",
             "assets/configs/quick.toml",
             "--out",
             &export,
-        ],
-        dir.path(),
-    );
+        ];
+        subdiff(&args, dir.path())
+    };
+    let run = export_method("subgoal-diffuser");
     assert!(run.status.success(), "{}", text(&run));
     let size = |p: String| std::fs::metadata(p).unwrap().len();
     for stage in ["diffuser", "reachability"] {
@@ -281,6 +286,45 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
         .filter(|&t| !steps[t]["generation"].is_null())
         .collect();
     assert_eq!(generated, [0, 10]);
+
+    // The Diffusion Policy baseline on the same trajectories: trained alone, exported beside
+    // the Subgoal Diffuser's models with its own provenance, and in closed loop.
+    let mut policy = train.to_vec();
+    policy.extend(["--method", "diffusion-policy"]);
+    let run = subdiff(&policy, dir.path());
+    let said = text(&run);
+    assert!(run.status.success(), "{said}");
+    assert!(
+        said.contains("chunks of 16 actions (8 executed) after 2 observations"),
+        "{said}"
+    );
+    assert!(
+        !said.contains("precision"),
+        "trains the policy alone: {said}"
+    );
+    assert!(dir.path().join("run/diffusion-policy/losses.png").exists());
+    let run = export_method("diffusion-policy");
+    assert!(run.status.success(), "{}", text(&run));
+    let own =
+        std::fs::read_to_string(format!("{export}/diffusion-policy/provenance.toml")).unwrap();
+    assert!(
+        own.contains("policy_step = 30") && !own.contains("diffuser_step"),
+        "{own}"
+    );
+    let theirs = std::fs::read_to_string(format!("{export}/provenance.toml")).unwrap();
+    assert!(theirs.contains("diffuser_step"), "{theirs}");
+    let out = path("eval-policy");
+    let mut eval = eval.to_vec();
+    eval[4] = "diffusion-policy";
+    eval[14] = &out;
+    let run = subdiff(&eval, dir.path());
+    assert!(run.status.success(), "{}", text(&run));
+    let results: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(dir.path().join("eval-policy/results.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(results["method"], "diffusion-policy");
+    assert!(results["mean_cm"].as_f64().unwrap().is_finite());
 }
 
 #[test]

@@ -29,6 +29,9 @@ pub enum Error {
     /// The reachability model failed.
     #[error(transparent)]
     Reachability(#[from] subdiff_reachability::ReachabilityError),
+    /// A baseline's model failed.
+    #[error(transparent)]
+    Baseline(#[from] subdiff_baselines::BaselineError),
     /// MPPI's command is not finite.
     #[error("MPPI returned a non-finite command {0:?}")]
     NonFiniteCommand([f64; 3]),

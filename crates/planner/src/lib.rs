@@ -47,6 +47,7 @@ mod generator;
 mod level_sampler;
 mod method;
 mod mppi_planner;
+mod policy_planner;
 mod quality;
 mod reach;
 mod redistribution;
@@ -62,6 +63,7 @@ pub use generator::{Generated, GeneratorConfig, Selection, SubgoalGenerator};
 pub use level_sampler::{DiffuserSampler, LevelSampler, StraightLine};
 pub use method::{Method, Models};
 pub use mppi_planner::MppiPlanner;
+pub use policy_planner::PolicyPlanner;
 pub use quality::{
     ChainScores, QualityRow, ShapeReference, Truncation, chain_quality, truncations,
 };

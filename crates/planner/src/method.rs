@@ -7,6 +7,7 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 use candle_core::Device;
+use subdiff_baselines::DiffusionPolicy;
 use subdiff_diffusion::{DiffuserConfig, SubgoalDiffuser};
 use subdiff_dynamics::Model;
 use subdiff_reachability::ReachabilityModel;
@@ -17,6 +18,7 @@ use crate::error::{Error, Result};
 use crate::generator::SubgoalGenerator;
 use crate::level_sampler::{DiffuserSampler, LevelSampler, StraightLine};
 use crate::mppi_planner::MppiPlanner;
+use crate::policy_planner::PolicyPlanner;
 use crate::source::{GeneratorSource, Oracle, SubgoalSource};
 use crate::subgoal_planner::SubgoalPlanner;
 use crate::tracker::ChainTracker;
@@ -32,12 +34,16 @@ pub enum Method {
     StraightLine,
     /// The same tracker with the pair's own goal-script states (a control row).
     Oracle,
+    /// The goal-conditioned Diffusion Policy (a baseline of the paper): its actions straight
+    /// to the simulator.
+    DiffusionPolicy,
 }
 
 impl Method {
     /// Every method, in report order.
-    pub const ALL: [Method; 4] = [
+    pub const ALL: [Method; 5] = [
         Method::SubgoalDiffuser,
+        Method::DiffusionPolicy,
         Method::Mppi,
         Method::StraightLine,
         Method::Oracle,
@@ -50,15 +56,17 @@ impl Method {
             Method::SubgoalDiffuser => "subgoal-diffuser",
             Method::StraightLine => "straight-line",
             Method::Oracle => "oracle",
+            Method::DiffusionPolicy => "diffusion-policy",
         }
     }
 
-    /// Whether it needs the trained diffuser, and the reachability model.
-    pub fn needs(self) -> (bool, bool) {
+    /// The checkpoint folders it loads from a models folder.
+    pub fn folders(self) -> &'static [&'static str] {
         match self {
-            Method::SubgoalDiffuser => (true, true),
-            Method::StraightLine => (false, true),
-            Method::Mppi | Method::Oracle => (false, false),
+            Method::SubgoalDiffuser => &["diffuser", "reachability"],
+            Method::StraightLine => &["reachability"],
+            Method::DiffusionPolicy => &["diffusion-policy"],
+            Method::Mppi | Method::Oracle => &[],
         }
     }
 
@@ -71,6 +79,9 @@ impl Method {
         threads: usize,
     ) -> Result<Box<dyn Planner>> {
         config.validate()?;
+        if self == Method::DiffusionPolicy {
+            return Ok(Box::new(PolicyPlanner::new(models.policy(model)?)));
+        }
         if self == Method::Mppi {
             let planner =
                 MppiPlanner::new(model, config.mppi.clone(), config.goal_set.clone(), threads)?;
@@ -147,22 +158,46 @@ pub struct Models {
     pub diffuser: Option<Arc<SubgoalDiffuser>>,
     /// The reachability model.
     pub reachability: Option<Arc<ReachabilityModel>>,
+    /// The Diffusion Policy baseline.
+    pub policy: Option<Arc<DiffusionPolicy>>,
 }
 
 impl Models {
-    /// The models in `dir` (a training run or a shipped export: `dir/diffuser` and
-    /// `dir/reachability`), loading only those `method` needs.
+    /// The models in `dir` (a training run or a shipped export: `dir/diffuser`,
+    /// `dir/reachability`, `dir/diffusion-policy`), loading only those `method` needs.
     pub fn load(dir: &Path, method: Method) -> Result<Self> {
-        let (diffuser, reachability) = method.needs();
         let device = Device::Cpu;
-        Ok(Self {
-            diffuser: diffuser
-                .then(|| SubgoalDiffuser::load(&dir.join("diffuser"), &device).map(Arc::new))
-                .transpose()?,
-            reachability: reachability
-                .then(|| ReachabilityModel::load(&dir.join("reachability"), &device).map(Arc::new))
-                .transpose()?,
-        })
+        let mut models = Self::default();
+        for &folder in method.folders() {
+            let path = dir.join(folder);
+            match folder {
+                "diffuser" => {
+                    models.diffuser = Some(Arc::new(SubgoalDiffuser::load(&path, &device)?))
+                }
+                "reachability" => {
+                    models.reachability = Some(Arc::new(ReachabilityModel::load(&path, &device)?))
+                }
+                _ => models.policy = Some(Arc::new(DiffusionPolicy::load(&path, &device)?)),
+            }
+        }
+        Ok(models)
+    }
+
+    fn policy(&self, model: &Model) -> Result<Arc<DiffusionPolicy>> {
+        let policy = self
+            .policy
+            .clone()
+            .ok_or_else(|| Error::Models("this method needs a trained Diffusion Policy".into()))?;
+        let (d, state_dim) = (
+            policy.normalizers().keypoints.dim(),
+            model.num_keypoints() * 3,
+        );
+        if d != state_dim {
+            return Err(Error::Models(format!(
+                "the policy reads states of {d} values, the task's have {state_dim}"
+            )));
+        }
+        Ok(policy)
     }
 
     fn diffuser(&self, state_dim: usize) -> Result<Arc<SubgoalDiffuser>> {

@@ -32,9 +32,9 @@ pub struct PolicyConfig {
     pub execute: usize,
     /// Observations conditioned on, the latest ones (2).
     pub observations: usize,
-    /// The network: `state_dim` is the action's 3, `global_dim` the observations' and the
-    /// goal's features (set from the dataset by the trainer), no per-position conditioning.
-    pub unet: UnetConfig,
+    /// The network's widths (its inputs follow from the rest: 3-D actions, the observations'
+    /// and the goal's features as its global conditioning, nothing per position).
+    pub unet: PolicyUnet,
     /// The noise schedule (100 steps).
     pub schedule: ScheduleConfig,
     /// What the network predicts (ε, Chi et al.'s choice).
@@ -51,15 +51,7 @@ impl Default for PolicyConfig {
             horizon: 16,
             execute: 8,
             observations: 2,
-            unet: UnetConfig {
-                state_dim: 3,
-                local_dim: 0,
-                global_dim: 2 * 33 + 30,
-                dim: 64,
-                dim_mults: vec![1, 2, 4],
-                kernel: 5,
-                groups: 8,
-            },
+            unet: PolicyUnet::default(),
             schedule: ScheduleConfig::default(),
             prediction: Prediction::Epsilon,
             clip_denoised: 1.0,
@@ -81,20 +73,14 @@ impl PolicyConfig {
         if self.observations == 0 || self.ddim_steps == 0 {
             return fail("observations and ddim_steps must be positive".into());
         }
-        if self.unet.state_dim != 3 || self.unet.local_dim != 0 {
-            return fail(format!(
-                "the network generates 3-D actions with no per-position conditioning \
-                 (state_dim = 3, local_dim = 0), got {} and {}",
-                self.unet.state_dim, self.unet.local_dim
-            ));
-        }
         if self.clip_denoised.is_nan() || self.clip_denoised <= 0.0 {
             return fail(format!(
                 "clip_denoised must be positive, got {}",
                 self.clip_denoised
             ));
         }
-        self.unet.validate()?;
+        // The widths, whatever the keypoints.
+        self.network(30).validate()?;
         Ok(())
     }
 
@@ -102,6 +88,44 @@ impl PolicyConfig {
     /// each) and the goal's d.
     pub fn global_dim(&self, d: usize) -> usize {
         self.observations * (d + 3) + d
+    }
+
+    /// The network for `d` keypoint coordinates.
+    pub fn network(&self, d: usize) -> UnetConfig {
+        UnetConfig {
+            state_dim: 3,
+            local_dim: 0,
+            global_dim: self.global_dim(d),
+            dim: self.unet.dim,
+            dim_mults: self.unet.dim_mults.clone(),
+            kernel: self.unet.kernel,
+            groups: self.unet.groups,
+        }
+    }
+}
+
+/// The policy network's widths.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PolicyUnet {
+    /// Channels of the first level (64).
+    pub dim: usize,
+    /// Channel multipliers per level ((1, 2, 4): 16 actions, then 8, then 4 positions).
+    pub dim_mults: Vec<usize>,
+    /// Convolution kernel (5).
+    pub kernel: usize,
+    /// GroupNorm groups (8).
+    pub groups: usize,
+}
+
+impl Default for PolicyUnet {
+    fn default() -> Self {
+        Self {
+            dim: 64,
+            dim_mults: vec![1, 2, 4],
+            kernel: 5,
+            groups: 8,
+        }
     }
 }
 
@@ -160,21 +184,15 @@ impl DiffusionPolicy {
     ) -> Result<Self> {
         config.validate()?;
         let d = normalizers.keypoints.dim();
-        if config.unet.global_dim != config.global_dim(d)
-            || normalizers.gripper.dim() != 3
-            || normalizers.action.dim() != 3
-        {
+        if normalizers.gripper.dim() != 3 || normalizers.action.dim() != 3 {
             return Err(BaselineError::Config(format!(
-                "global_dim {} for {d} keypoint coordinates (want {}), normalisers of {} and {} \
-                 for the gripper and the action (want 3)",
-                config.unet.global_dim,
-                config.global_dim(d),
+                "normalisers of {} and {} values for the gripper and the action (want 3)",
                 normalizers.gripper.dim(),
                 normalizers.action.dim()
             )));
         }
         Ok(Self {
-            unet: TemporalUnet::new(&config.unet, params)?,
+            unet: TemporalUnet::new(&config.network(d), params)?,
             schedule: NoiseSchedule::cosine(&config.schedule),
             config: config.clone(),
             normalizers,

@@ -75,8 +75,7 @@ pub struct PolicyTrainer<'a> {
 }
 
 impl<'a> PolicyTrainer<'a> {
-    /// A fresh policy, its normalisers fit on the trajectories `ids` of `dataset` (the
-    /// network's `global_dim` set from the dataset's keypoints).
+    /// A fresh policy, its normalisers fit on the trajectories `ids` of `dataset`.
     pub fn new(
         config: &PolicyTrainConfig,
         dataset: &'a Dataset,
@@ -92,9 +91,8 @@ impl<'a> PolicyTrainer<'a> {
         ids: Vec<usize>,
         params: Params,
     ) -> Result<Self> {
-        let mut config = config.clone();
+        let config = config.clone();
         let d = dataset.num_keypoints() * 3;
-        config.model.unet.global_dim = config.model.global_dim(d);
         config.validate()?;
         if ids.is_empty() || ids.iter().any(|&i| i >= dataset.len()) {
             return Err(BaselineError::Config(format!(
@@ -182,7 +180,7 @@ impl<'a> PolicyTrainer<'a> {
         Ok(loss.to_scalar::<f32>()?)
     }
 
-    /// The training config (with the network's `global_dim` from the dataset).
+    /// The training config.
     pub fn config(&self) -> &PolicyTrainConfig {
         &self.config
     }
@@ -190,6 +188,11 @@ impl<'a> PolicyTrainer<'a> {
     /// Steps taken.
     pub fn steps(&self) -> u64 {
         self.training.steps()
+    }
+
+    /// The policy being trained (its current weights).
+    pub fn policy(&self) -> &DiffusionPolicy {
+        &self.policy
     }
 
     /// A copy of the policy with the EMA weights (the one to act with).

@@ -21,14 +21,21 @@ pub struct Entry {
     pub paper: Option<[&'static str; 2]>,
 }
 
-/// Every row, in the table's order; the first `DEFAULT` are the default of `--methods`.
-pub const ENTRIES: [Entry; 5] = [
+/// Every row, in the table's order.
+pub const ENTRIES: [Entry; 6] = [
     Entry {
         name: "subgoal-diffuser",
         label: "Ours (Subgoal Diffuser)",
         method: Method::SubgoalDiffuser,
         overlay: None,
         paper: Some(["2.2 ± 0.9", "1.6 ± 2.4"]),
+    },
+    Entry {
+        name: "diffusion-policy",
+        label: "Diffusion Policy",
+        method: Method::DiffusionPolicy,
+        overlay: None,
+        paper: Some(["10 ± 6", "7.9 ± 3.5"]),
     },
     Entry {
         name: "mppi",
@@ -60,9 +67,6 @@ pub const ENTRIES: [Entry; 5] = [
     },
 ];
 
-/// How many of [`ENTRIES`] run by default: Table 1's rows.
-pub const DEFAULT: usize = 3;
-
 impl Entry {
     /// The row called `name`.
     pub fn by_name(name: &str) -> Result<&'static Entry> {
@@ -83,6 +87,18 @@ impl Entry {
             .validate()
             .with_context(|| format!("{}: invalid planner config", path.display()))?;
         Ok(config)
+    }
+
+    /// Whether it runs by default on `task`: a row of Table 1 whose models are shipped in
+    /// `assets/checkpoints/<task>`.
+    pub fn by_default(&self, task: &str) -> bool {
+        let shipped = crate::eval::shipped_models(task);
+        self.paper.is_some()
+            && self
+                .method
+                .folders()
+                .iter()
+                .all(|f| shipped.join(f).join("checkpoint.toml").exists())
     }
 
     /// Its position in the table.

@@ -24,9 +24,9 @@ use rows::{Row, Unit};
 /// Options of `subdiff table`.
 #[derive(clap::Args)]
 pub struct TableArgs {
-    /// The table's rows (comma-separated): subgoal-diffuser (Ours), mppi, no-redistribution
-    /// (the ablation), and the control rows straight-line and oracle (default: Table 1's
-    /// rows there are, the first three).
+    /// The table's rows (comma-separated): subgoal-diffuser (Ours), diffusion-policy, mppi,
+    /// no-redistribution (the ablation), and the control rows straight-line and oracle
+    /// (default: Table 1's rows whose models are shipped for the task).
     #[arg(long, value_delimiter = ',', value_parser = entries::parse)]
     methods: Vec<&'static Entry>,
     /// Tasks (comma-separated).
@@ -185,16 +185,17 @@ pub fn run(args: &TableArgs) -> Result<()> {
         only: args.only.clone(),
     };
     if !args.report_only {
-        let methods: Vec<&'static Entry> = if args.methods.is_empty() {
-            ENTRIES[..entries::DEFAULT].iter().collect()
-        } else {
-            args.methods.clone()
-        };
         let seeds = if quick { vec![0] } else { args.seeds.clone() };
         anyhow::ensure!(!seeds.is_empty(), "--seeds needs at least one seed");
         let mut units = Vec::new();
         for task in &args.tasks {
             for set in &args.sets {
+                // By default, Table 1's rows whose models are shipped for this task.
+                let methods: Vec<&'static Entry> = if args.methods.is_empty() {
+                    ENTRIES.iter().filter(|e| e.by_default(task)).collect()
+                } else {
+                    args.methods.clone()
+                };
                 for &entry in &methods {
                     units.extend(seeds.iter().map(|&seed| Unit {
                         task: task.clone(),
