@@ -108,7 +108,7 @@ impl PolicyConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PolicyUnet {
-    /// Channels of the first level (64).
+    /// Channels of the first level (32, the diffuser's).
     pub dim: usize,
     /// Channel multipliers per level ((1, 2, 4): 16 actions, then 8, then 4 positions).
     pub dim_mults: Vec<usize>,
@@ -121,7 +121,7 @@ pub struct PolicyUnet {
 impl Default for PolicyUnet {
     fn default() -> Self {
         Self {
-            dim: 64,
+            dim: 32,
             dim_mults: vec![1, 2, 4],
             kernel: 5,
             groups: 8,
