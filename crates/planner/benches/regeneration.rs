@@ -1,6 +1,7 @@
 //! One regeneration of the Subgoal Diffuser's chain, the whole adaptive level loop with the
 //! default sampler (DDIM-10, one chain a level), from a test pair's start to its goal, with the
-//! shipped models of each task (`assets/checkpoints/<task>`; a task without them is skipped).
+//! shipped models of each task (`assets/checkpoints/<task>`; a task without them is skipped),
+//! in the pair's scene (the notebook's model is scene-conditioned).
 
 use std::sync::Arc;
 
@@ -33,10 +34,19 @@ fn regeneration(c: &mut Criterion) {
         let generator =
             SubgoalGenerator::new(Box::new(sampler), reach, GeneratorConfig::default(), 10.0)
                 .unwrap();
-        let level = generator.generate(&start, &goal, None, 0).unwrap().level;
+        // A scene-conditioned model reads the episode's scene (its global feature once).
+        let scene = generator.scene_context(&episode.scene).unwrap();
+        let level = generator
+            .generate(&start, &goal, scene.as_ref(), 0)
+            .unwrap()
+            .level;
         eprintln!("regeneration/{name}: stops at level {level}");
         group.bench_function(name, |b| {
-            b.iter(|| generator.generate(&start, &goal, None, 0).unwrap())
+            b.iter(|| {
+                generator
+                    .generate(&start, &goal, scene.as_ref(), 0)
+                    .unwrap()
+            })
         });
     }
     group.finish();
