@@ -53,6 +53,11 @@ impl<'a> Episodes<'a> {
         self.keeper.dir()
     }
 
+    /// The key of `pair` at `seed` (no file read).
+    pub fn key(&self, pair: &TestPair, seed: u64) -> String {
+        self.keeper.key(pair, seed, self.steps)
+    }
+
     /// The slot of `pair` at `seed`: its key, and its record if kept.
     pub fn slot(&self, pair: &TestPair, seed: u64) -> Slot {
         self.keeper.slot(pair, seed, self.steps)

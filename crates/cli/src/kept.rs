@@ -47,13 +47,6 @@ pub struct Slot {
     pub kept: Option<EpisodeRecord>,
 }
 
-impl Slot {
-    /// The key of all that decides its episode.
-    pub fn key(&self) -> &str {
-        &self.key
-    }
-}
-
 /// The kept episodes of an evaluation folder.
 pub struct Keeper {
     dir: PathBuf,
@@ -88,9 +81,9 @@ impl Keeper {
         })
     }
 
-    /// The slot of the episode of `pair` at `seed` (added to the pair's own), `steps` long:
-    /// its file name, its key, and its record if one is kept under that key.
-    pub fn slot(&self, pair: &TestPair, seed: u64, steps: usize) -> Slot {
+    /// The key of the episode of `pair` at `seed` (added to the pair's own), `steps` long: all
+    /// that decides it, hashed (no file is read).
+    pub fn key(&self, pair: &TestPair, seed: u64, steps: usize) -> String {
         #[derive(Serialize)]
         struct Episode<'a> {
             common: &'a Common,
@@ -105,7 +98,13 @@ impl Keeper {
             steps,
         };
         let json = serde_json::to_vec(&episode).expect("keys serialise");
-        let key = format!("{:x}", Sha256::digest(json));
+        format!("{:x}", Sha256::digest(json))
+    }
+
+    /// The slot of the episode of `pair` at `seed`, `steps` long: its file name, its
+    /// [`key`](Self::key), and its record if one is kept under that key.
+    pub fn slot(&self, pair: &TestPair, seed: u64, steps: usize) -> Slot {
+        let key = self.key(pair, seed, steps);
         let stem = format!(
             "{}-seed{}-steps{steps}",
             pair.name,

@@ -87,18 +87,21 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
         };
         let cell = &mut by_set[index];
         cell.seeds.push(unit.seed);
-        for (p, pair) in pairs.pairs.iter().enumerate() {
-            let key = keeper.slot(pair, unit.seed, steps).key().to_string();
-            let row = stored.iter().find(|r| r.pair == pair.name && r.key == key);
+        let keys: Vec<String> = pairs
+            .pairs
+            .iter()
+            .map(|pair| keeper.key(pair, unit.seed, steps))
+            .collect();
+        for (p, (pair, key)) in pairs.pairs.iter().zip(&keys).enumerate() {
+            let row = stored.iter().find(|r| r.pair == pair.name && r.key == *key);
             cell.scores[p].push(row.map(|r| r.min_distance_cm));
             cell.successes.extend(row.and_then(|r| r.success));
         }
         stale += stored
             .iter()
             .filter(|r| {
-                pairs.pairs.iter().all(|pair| {
-                    pair.name != r.pair || keeper.slot(pair, unit.seed, steps).key() != r.key
-                })
+                !(pairs.pairs.iter().zip(&keys))
+                    .any(|(pair, key)| pair.name == r.pair && *key == r.key)
             })
             .count();
     }

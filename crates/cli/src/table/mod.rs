@@ -288,7 +288,7 @@ fn run_units(setting: &Setting, units: &[Unit], threads: usize) -> Result<()> {
                 .pairs
                 .pairs
                 .iter()
-                .filter(|pair| !current(&stored, &pair.name, episodes.slot(pair, seed).key()))
+                .filter(|pair| !current(&stored, &pair.name, &episodes.key(pair, seed)))
                 .count();
             todo += fresh * setting.steps(g.task.as_ref());
         }
@@ -314,11 +314,11 @@ fn run_unit(
     let path = unit.path(&setting.out);
     let mut stored = rows::read(&path)?;
     for pair in &pairs.pairs {
-        let slot = episodes.slot(pair, unit.seed);
-        let key = slot.key().to_string();
+        let key = episodes.key(pair, unit.seed);
         if current(&stored, &pair.name, &key) {
             continue;
         }
+        let slot = episodes.slot(pair, unit.seed);
         bar.set_message(format!(
             "{} {} {} seed {}",
             unit.task, unit.entry.name, pair.name, unit.seed
