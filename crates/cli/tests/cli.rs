@@ -771,18 +771,21 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
         "| Ours (Subgoal Diffuser) |",
         "| MPPI |",
         "| Ours w/o subgoal redistribution |",
+        "| Diffusion Policy |",
         "2.2 ± 0.9",
+        "10 ± 6",
         "3.1 ± 4.0",
         "2.4 ± 3.4",
     ] {
         assert!(table.contains(expected), "{expected}: {table}");
     }
     assert!(quick.join("table-authored.png").exists());
-    assert!(
-        quick
-            .join("notebook/authored/subgoal-diffuser/seed0.csv")
-            .exists()
-    );
+    for row in [
+        "notebook/authored/subgoal-diffuser/seed0.csv",
+        "rope/authored/diffusion-policy/seed0.csv",
+    ] {
+        assert!(quick.join(row).exists(), "{row}");
+    }
 
     // Four units of work (two methods × two seeds) at once, and in two shards as separate
     // processes, each with its own kept episodes: the same rows and the same table.
