@@ -6,6 +6,13 @@
 //!   DDPM over chunks of the next 16 gripper actions, FiLM-conditioned on the last two
 //!   observations and the goal; [`PolicyTrainer`] trains it ([`hindsight_batch`]), with an EMA
 //!   of the weights and exact resumption; [`DiffusionPolicy::act`] samples a chunk by DDIM.
+//! - [`DecisionDiffuser`] (Ajay et al., 2023): a diffusion over a dense trajectory of 100
+//!   object states, the current one and the goal held at its ends, and an inverse-dynamics MLP
+//!   (o_t, o_{t+1}, gripper) → u_t; [`DecisionTrainer`] trains both at once
+//!   ([`window_batch`]); [`DecisionDiffuser::plan`] and [`DecisionDiffuser::act`].
+//!
+//! Both share [`UnetWidths`], their [`Normalizers`] and their checkpoints' layout: the EMA
+//! weights under `ema.`, the normalisers, the training config, the dataset's origin.
 //!
 //! ```
 //! use candle_core::Device;
@@ -46,11 +53,18 @@
 //! ```
 #![warn(missing_docs)]
 
+mod decision_diffuser;
 mod diffusion_policy;
 mod error;
+mod shared;
 
+pub use decision_diffuser::{
+    DecisionConfig, DecisionDiffuser, DecisionTrainConfig, DecisionTrainer, InverseConfig,
+    KIND as DECISION_KIND, WindowBatch, export as export_decision, window_batch,
+};
 pub use diffusion_policy::{
-    DiffusionPolicy, HindsightBatch, KIND as POLICY_KIND, PolicyConfig, PolicyNormalizers,
-    PolicyTrainConfig, PolicyTrainer, PolicyUnet, export as export_policy, hindsight_batch,
+    DiffusionPolicy, HindsightBatch, KIND as POLICY_KIND, PolicyConfig, PolicyTrainConfig,
+    PolicyTrainer, export as export_policy, hindsight_batch,
 };
 pub use error::{BaselineError, Result};
+pub use shared::{Normalizers, UnetWidths};

@@ -1,7 +1,8 @@
 //! `subdiff export`: a training run's inference export, what the planner needs and nothing
 //! else (EMA weights, normalisers, configs; no optimiser moments), with a `provenance.toml`
 //! naming the command, the training config and the commit that made it: in the export folder
-//! for the Subgoal Diffuser's two models, in `diffusion-policy/` for the baseline.
+//! for the Subgoal Diffuser's two models, in `diffusion-policy/` or `decision-diffuser/` for a
+//! baseline.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -31,8 +32,8 @@ pub struct ExportArgs {
     /// The export folder (e.g. assets/checkpoints/<task>).
     #[arg(long)]
     out: PathBuf,
-    /// Whose models: subgoal-diffuser (`diffuser/` and `reachability/`) or diffusion-policy
-    /// (`diffusion-policy/`).
+    /// Whose models: subgoal-diffuser (`diffuser/` and `reachability/`), diffusion-policy
+    /// (`diffusion-policy/`) or decision-diffuser (`decision-diffuser/`).
     #[arg(long, default_value = "subgoal-diffuser")]
     method: Method,
 }
@@ -48,6 +49,8 @@ struct Provenance {
     reachability_step: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     policy_step: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    decision_step: Option<u64>,
     config_file: String,
     config: String,
 }
@@ -70,7 +73,8 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         match folder {
             "diffuser" => subdiff_diffusion::export(&from, &to)?,
             "reachability" => subdiff_reachability::export(&from, &to)?,
-            _ => subdiff_baselines::export_policy(&from, &to)?,
+            "diffusion-policy" => subdiff_baselines::export_policy(&from, &to)?,
+            _ => subdiff_baselines::export_decision(&from, &to)?,
         }
     }
     let step = |stage: &str| -> Result<Option<u64>> {
@@ -103,6 +107,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         diffuser_step: step("diffuser")?,
         reachability_step: step("reachability")?,
         policy_step: step("diffusion-policy")?,
+        decision_step: step("decision-diffuser")?,
         config_file: args.config.display().to_string(),
         config,
     };

@@ -1,5 +1,5 @@
 //! `subdiff train`: trains the reachability model, then the subgoal diffuser, from a dataset
-//! (or, with `--method diffusion-policy`, the Diffusion Policy baseline), each with a progress
+//! (or, with `--method diffusion-policy` or `decision-diffuser`, that baseline), each with a progress
 //! bar, a loss curve (`losses.csv`, `losses.png`), checkpoints and resumption; prints the
 //! reachability evaluation on held-out trajectories.
 
@@ -10,7 +10,7 @@ use anyhow::{Context, Result};
 use candle_core::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Deserialize;
-use subdiff_baselines::{PolicyTrainConfig, PolicyTrainer};
+use subdiff_baselines::{DecisionTrainConfig, DecisionTrainer, PolicyTrainConfig, PolicyTrainer};
 use subdiff_dataset::Dataset;
 use subdiff_diffusion::{
     CloudSpec, DiffusionTrainer, GlobalScene, LocalScene, SceneConfig,
@@ -48,8 +48,8 @@ pub struct TrainArgs {
     #[arg(long, value_enum)]
     scene: Option<SceneChoice>,
     /// What to train: subgoal-diffuser (the reachability model, then the diffuser: the
-    /// paper's method) or diffusion-policy (the baseline, into <out>/diffusion-policy, on the
-    /// same training trajectories).
+    /// paper's method), or a baseline on the same training trajectories: diffusion-policy
+    /// (into <out>/diffusion-policy) or decision-diffuser (into <out>/decision-diffuser).
     #[arg(long, default_value = "subgoal-diffuser")]
     method: Method,
 }
@@ -113,6 +113,9 @@ struct TrainConfig {
     /// The Diffusion Policy baseline (its conditioning size follows the dataset).
     #[serde(default)]
     policy: PolicyTrainConfig,
+    /// The Decision Diffuser baseline (its state size follows the dataset).
+    #[serde(default)]
+    decision: DecisionTrainConfig,
 }
 
 /// A task's training run when no folder is named: `runs/train/<task>`.
@@ -163,11 +166,16 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     match args.method {
         Method::SubgoalDiffuser => {}
         Method::DiffusionPolicy => {
-            return train_policy(&config, &config_path, &dataset, &dataset_path, &out);
+            let run = BaselineRun::new(&config, &config_path, &dataset, &dataset_path, &out);
+            return run.train::<PolicyTrainer>(&config.policy);
+        }
+        Method::DecisionDiffuser => {
+            let run = BaselineRun::new(&config, &config_path, &dataset, &dataset_path, &out);
+            return run.train::<DecisionTrainer>(&config.decision);
         }
         other => anyhow::bail!(
-            "{other} has no trained model of its own (train trains subgoal-diffuser or \
-             diffusion-policy)"
+            "{other} has no trained model of its own (train trains subgoal-diffuser, \
+             diffusion-policy or decision-diffuser)"
         ),
     }
     // The diffuser, on the same training trajectories; its state size follows the dataset.
@@ -292,53 +300,171 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
-/// Trains (or resumes) the Diffusion Policy in `<out>/diffusion-policy` on the trajectories
-/// the diffuser trains on (the reachability split's).
-fn train_policy(
-    config: &TrainConfig,
-    config_path: &Path,
-    dataset: &Dataset,
-    dataset_path: &Path,
-    out: &Path,
-) -> Result<()> {
-    let policy = config.policy.clone();
-    policy
-        .validate()
-        .with_context(|| format!("{}: policy", config_path.display()))?;
-    let ids = split(dataset, config.reachability.holdout_every, false);
-    let dir = out.join("diffusion-policy");
-    let device = Device::Cpu;
-    let mut trainer = if dir.join("checkpoint.toml").exists() {
-        let trainer = PolicyTrainer::resume(&dir, dataset, ids, &device)?;
-        let saved = PolicyTrainConfig {
-            steps: policy.steps,
-            ..trainer.config().clone()
+/// Where a baseline trains: on the trajectories the diffuser trains on (the reachability
+/// split's), into `<out>/<its method's folder>`.
+struct BaselineRun<'a> {
+    config: &'a TrainConfig,
+    config_path: &'a Path,
+    dataset: &'a Dataset,
+    dataset_path: &'a Path,
+    out: &'a Path,
+}
+
+impl<'a> BaselineRun<'a> {
+    fn new(
+        config: &'a TrainConfig,
+        config_path: &'a Path,
+        dataset: &'a Dataset,
+        dataset_path: &'a Path,
+        out: &'a Path,
+    ) -> Self {
+        Self {
+            config,
+            config_path,
+            dataset,
+            dataset_path,
+            out,
+        }
+    }
+
+    /// Trains (or resumes) the baseline `B` of `wanted`.
+    fn train<B: Baseline<'a>>(&self, wanted: &B::Config) -> Result<()> {
+        B::validate(wanted)
+            .with_context(|| format!("{}: {}", self.config_path.display(), B::SECTION))?;
+        let ids = split(self.dataset, self.config.reachability.holdout_every, false);
+        let name = B::METHOD.name();
+        let dir = self.out.join(name);
+        let device = Device::Cpu;
+        let mut trainer = if dir.join("checkpoint.toml").exists() {
+            let trainer = B::resume(&dir, self.dataset, ids, &device)?;
+            ensure_same_run(&dir, trainer.same_run(wanted), self.config_path)?;
+            say!("resuming {} at step {}", dir.display(), trainer.steps());
+            trainer
+        } else {
+            B::new(wanted, self.dataset, ids, &device)
+                .with_context(|| format!("{}", self.dataset_path.display()))?
         };
-        ensure_same_run(&dir, saved == policy, config_path)?;
-        say!("resuming {} at step {}", dir.display(), trainer.steps());
-        trainer
-    } else {
-        PolicyTrainer::new(&policy, dataset, ids, &device)
-            .with_context(|| format!("{}", dataset_path.display()))?
-    };
-    let model = &policy.model;
-    say!(
-        "diffusion policy: {} parameters, chunks of {} actions ({} executed) after {} observations, {} steps of {} samples from {}",
-        trainer.policy().unet().params().count(),
-        model.horizon,
-        model.execute,
-        model.observations,
-        policy.steps,
-        policy.batch_size,
-        dataset_path.display()
-    );
-    run_stage(
-        "diffusion-policy",
-        &mut trainer,
-        &dir,
-        policy.steps as u64,
-        config.checkpoint_every,
-    )
+        say!(
+            "{}, from {}",
+            trainer.describe(),
+            self.dataset_path.display()
+        );
+        let total = B::total(wanted);
+        run_stage(
+            name,
+            &mut trainer,
+            &dir,
+            total,
+            self.config.checkpoint_every,
+        )
+    }
+}
+
+/// A baseline's trainer, as `train` drives it.
+trait Baseline<'a>: Stage + Sized {
+    /// Its training config.
+    type Config;
+    /// Its method (whose name is its folder's).
+    const METHOD: Method;
+    /// Its section of the config file.
+    const SECTION: &'static str;
+    fn validate(config: &Self::Config) -> Result<()>;
+    fn new(
+        config: &Self::Config,
+        dataset: &'a Dataset,
+        ids: Vec<usize>,
+        device: &Device,
+    ) -> Result<Self>;
+    fn resume(dir: &Path, dataset: &'a Dataset, ids: Vec<usize>, device: &Device) -> Result<Self>;
+    /// Its training steps.
+    fn total(config: &Self::Config) -> u64;
+    /// Whether it was started with `config` (its steps may differ).
+    fn same_run(&self, config: &Self::Config) -> bool;
+    /// A line on what it trains.
+    fn describe(&self) -> String;
+}
+
+impl<'a> Baseline<'a> for PolicyTrainer<'a> {
+    type Config = PolicyTrainConfig;
+    const METHOD: Method = Method::DiffusionPolicy;
+    const SECTION: &'static str = "policy";
+    fn validate(config: &Self::Config) -> Result<()> {
+        Ok(config.validate()?)
+    }
+    fn new(
+        config: &Self::Config,
+        dataset: &'a Dataset,
+        ids: Vec<usize>,
+        device: &Device,
+    ) -> Result<Self> {
+        Ok(PolicyTrainer::new(config, dataset, ids, device)?)
+    }
+    fn resume(dir: &Path, dataset: &'a Dataset, ids: Vec<usize>, device: &Device) -> Result<Self> {
+        Ok(PolicyTrainer::resume(dir, dataset, ids, device)?)
+    }
+    fn total(config: &Self::Config) -> u64 {
+        config.steps as u64
+    }
+    fn same_run(&self, config: &Self::Config) -> bool {
+        let saved = PolicyTrainConfig {
+            steps: config.steps,
+            ..self.config().clone()
+        };
+        &saved == config
+    }
+    fn describe(&self) -> String {
+        let (config, model) = (self.config(), &self.config().model);
+        format!(
+            "diffusion policy: {} parameters, chunks of {} actions ({} executed) after {} observations, {} steps of {} samples",
+            self.policy().unet().params().count(),
+            model.horizon,
+            model.execute,
+            model.observations,
+            config.steps,
+            config.batch_size,
+        )
+    }
+}
+
+impl<'a> Baseline<'a> for DecisionTrainer<'a> {
+    type Config = DecisionTrainConfig;
+    const METHOD: Method = Method::DecisionDiffuser;
+    const SECTION: &'static str = "decision";
+    fn validate(config: &Self::Config) -> Result<()> {
+        Ok(config.validate()?)
+    }
+    fn new(
+        config: &Self::Config,
+        dataset: &'a Dataset,
+        ids: Vec<usize>,
+        device: &Device,
+    ) -> Result<Self> {
+        Ok(DecisionTrainer::new(config, dataset, ids, device)?)
+    }
+    fn resume(dir: &Path, dataset: &'a Dataset, ids: Vec<usize>, device: &Device) -> Result<Self> {
+        Ok(DecisionTrainer::resume(dir, dataset, ids, device)?)
+    }
+    fn total(config: &Self::Config) -> u64 {
+        config.steps as u64
+    }
+    fn same_run(&self, config: &Self::Config) -> bool {
+        let saved = DecisionTrainConfig {
+            steps: config.steps,
+            ..self.config().clone()
+        };
+        &saved == config
+    }
+    fn describe(&self) -> String {
+        let (config, model) = (self.config(), &self.config().model);
+        format!(
+            "decision diffuser: {} parameters, plans of {} states replanned every {} steps, {} steps of {} windows",
+            self.model().params().count(),
+            model.horizon,
+            model.replan,
+            config.steps,
+            config.batch_size,
+        )
+    }
 }
 
 /// A run resumes only with the config it started with; its steps may grow.
@@ -392,6 +518,18 @@ impl Stage for PolicyTrainer<'_> {
     }
     fn save(&self, dir: &Path) -> Result<()> {
         Ok(PolicyTrainer::save(self, dir)?)
+    }
+}
+
+impl Stage for DecisionTrainer<'_> {
+    fn steps(&self) -> u64 {
+        DecisionTrainer::steps(self)
+    }
+    fn step(&mut self) -> Result<f32> {
+        Ok(DecisionTrainer::step(self)?)
+    }
+    fn save(&self, dir: &Path) -> Result<()> {
+        Ok(DecisionTrainer::save(self, dir)?)
     }
 }
 

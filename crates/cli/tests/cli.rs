@@ -287,44 +287,66 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
         .collect();
     assert_eq!(generated, [0, 10]);
 
-    // The Diffusion Policy baseline on the same trajectories: trained alone, exported beside
-    // the Subgoal Diffuser's models with its own provenance, and in closed loop.
-    let mut policy = train.to_vec();
-    policy.extend(["--method", "diffusion-policy"]);
-    let run = subdiff(&policy, dir.path());
-    let said = text(&run);
-    assert!(run.status.success(), "{said}");
-    assert!(
-        said.contains("chunks of 16 actions (8 executed) after 2 observations"),
-        "{said}"
+    // Each baseline on the same trajectories: trained alone, exported beside the Subgoal
+    // Diffuser's models with its own provenance, and in closed loop.
+    for (method, shape, step) in [
+        (
+            "diffusion-policy",
+            "chunks of 16 actions (8 executed) after 2 observations",
+            "policy_step = 30",
+        ),
+        (
+            "decision-diffuser",
+            "plans of 20 states replanned every 10 steps",
+            "decision_step = 30",
+        ),
+    ] {
+        let mut args = train.to_vec();
+        args.extend(["--method", method]);
+        let run = subdiff(&args, dir.path());
+        let said = text(&run);
+        assert!(run.status.success(), "{said}");
+        assert!(said.contains(shape), "{said}");
+        assert!(!said.contains("precision"), "trains {method} alone: {said}");
+        assert!(dir.path().join(format!("run/{method}/losses.png")).exists());
+        let run = export_method(method);
+        assert!(run.status.success(), "{}", text(&run));
+        let own = std::fs::read_to_string(format!("{export}/{method}/provenance.toml")).unwrap();
+        assert!(
+            own.contains(step) && !own.contains("diffuser_step"),
+            "{own}"
+        );
+        let theirs = std::fs::read_to_string(format!("{export}/provenance.toml")).unwrap();
+        assert!(theirs.contains("diffuser_step"), "{theirs}");
+        let out = path(&format!("eval-{method}"));
+        let mut eval = eval.to_vec();
+        eval[4] = method;
+        eval[14] = &out;
+        let run = subdiff(&eval, dir.path());
+        assert!(run.status.success(), "{}", text(&run));
+        let results: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(format!("{out}/results.json")).unwrap()).unwrap();
+        assert_eq!(results["method"], method);
+        assert!(results["mean_cm"].as_f64().unwrap().is_finite());
+    }
+    // The Decision Diffuser planned at steps 0 and 10, the plan's states after the current one
+    // kept as its chain.
+    let episodes = dir.path().join("eval-decision-diffuser/episodes");
+    let kept = std::fs::read_dir(&episodes)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|x| x == "json"))
+        .unwrap();
+    let record: serde_json::Value = serde_json::from_slice(&std::fs::read(kept).unwrap()).unwrap();
+    let steps = record["record"]["steps"].as_array().unwrap();
+    let planned: Vec<usize> = (0..12)
+        .filter(|&t| !steps[t]["generation"].is_null())
+        .collect();
+    assert_eq!(planned, [0, 10]);
+    assert_eq!(
+        steps[0]["generation"]["chain"].as_array().unwrap().len(),
+        19
     );
-    assert!(
-        !said.contains("precision"),
-        "trains the policy alone: {said}"
-    );
-    assert!(dir.path().join("run/diffusion-policy/losses.png").exists());
-    let run = export_method("diffusion-policy");
-    assert!(run.status.success(), "{}", text(&run));
-    let own =
-        std::fs::read_to_string(format!("{export}/diffusion-policy/provenance.toml")).unwrap();
-    assert!(
-        own.contains("policy_step = 30") && !own.contains("diffuser_step"),
-        "{own}"
-    );
-    let theirs = std::fs::read_to_string(format!("{export}/provenance.toml")).unwrap();
-    assert!(theirs.contains("diffuser_step"), "{theirs}");
-    let out = path("eval-policy");
-    let mut eval = eval.to_vec();
-    eval[4] = "diffusion-policy";
-    eval[14] = &out;
-    let run = subdiff(&eval, dir.path());
-    assert!(run.status.success(), "{}", text(&run));
-    let results: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(dir.path().join("eval-policy/results.json")).unwrap(),
-    )
-    .unwrap();
-    assert_eq!(results["method"], "diffusion-policy");
-    assert!(results["mean_cm"].as_f64().unwrap().is_finite());
 }
 
 #[test]

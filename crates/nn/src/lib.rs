@@ -7,6 +7,7 @@
 //!   weights paired with them by name; [`Training`], both with their part of a checkpoint;
 //! - [`Normalizer`]: per-feature statistics stored with the model;
 //! - [`checkpoint`]: safetensors + TOML with a format version, written atomically;
+//! - [`Mlp`]: Linear + Mish layers under stable parameter names;
 //! - [`mish`] and [`group_norm`]: fused ops (one pass forward, one back), Mish's gradient
 //!   finite for large inputs;
 //! - [`cpu`]: channels-last layer kernels on slices with hand-written backward passes (GEMM,
@@ -46,6 +47,7 @@ pub mod cpu;
 mod ema;
 mod error;
 mod kernel;
+mod mlp;
 mod norm;
 mod normalizer;
 mod params;
@@ -57,6 +59,7 @@ pub use conv::conv1d;
 pub use conv3d::conv3d;
 pub use ema::Ema;
 pub use error::{NnError, Result};
+pub use mlp::Mlp;
 pub use norm::group_norm;
 pub use normalizer::Normalizer;
 pub use params::Params;

@@ -9,6 +9,8 @@
 //!   ([`GoalSetRollouts`]); [`MppiPlanner`] is it with the goal alone;
 //! - [`SubgoalPlanner`]: a [`SubgoalSource`] (the generator, or the [`Oracle`]) regenerating
 //!   the chain on a schedule, the tracker following it: a [`subdiff_tasks::Planner`];
+//! - the learned baselines in closed loop, their actions straight to the simulator:
+//!   [`PolicyPlanner`] (Diffusion Policy) and [`DecisionPlanner`] (Decision Diffuser);
 //! - [`PlannerConfig`] (TOML) and [`Method`], whose one factory builds every planner;
 //! - [`chain_quality`]: generated chains against held-out dataset trajectories.
 //!
@@ -42,6 +44,7 @@
 #![warn(missing_docs)]
 
 mod config;
+mod decision_planner;
 mod error;
 mod generator;
 mod level_sampler;
@@ -58,6 +61,7 @@ mod subgoal_planner;
 mod tracker;
 
 pub use config::PlannerConfig;
+pub use decision_planner::DecisionPlanner;
 pub use error::{Error, Result};
 pub use generator::{Generated, GeneratorConfig, Selection, SubgoalGenerator};
 pub use level_sampler::{DiffuserSampler, LevelSampler, StraightLine};

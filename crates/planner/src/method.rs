@@ -7,13 +7,14 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 use candle_core::Device;
-use subdiff_baselines::DiffusionPolicy;
+use subdiff_baselines::{DecisionDiffuser, DiffusionPolicy};
 use subdiff_diffusion::{DiffuserConfig, SubgoalDiffuser};
 use subdiff_dynamics::Model;
 use subdiff_reachability::ReachabilityModel;
 use subdiff_tasks::Planner;
 
 use crate::config::PlannerConfig;
+use crate::decision_planner::DecisionPlanner;
 use crate::error::{Error, Result};
 use crate::generator::SubgoalGenerator;
 use crate::level_sampler::{DiffuserSampler, LevelSampler, StraightLine};
@@ -37,13 +38,17 @@ pub enum Method {
     /// The goal-conditioned Diffusion Policy (a baseline of the paper): its actions straight
     /// to the simulator.
     DiffusionPolicy,
+    /// The Decision Diffuser (a baseline of the paper): a dense plan of states and inverse
+    /// dynamics, its actions straight to the simulator.
+    DecisionDiffuser,
 }
 
 impl Method {
     /// Every method, in report order.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
         Method::SubgoalDiffuser,
         Method::DiffusionPolicy,
+        Method::DecisionDiffuser,
         Method::Mppi,
         Method::StraightLine,
         Method::Oracle,
@@ -57,6 +62,7 @@ impl Method {
             Method::StraightLine => "straight-line",
             Method::Oracle => "oracle",
             Method::DiffusionPolicy => "diffusion-policy",
+            Method::DecisionDiffuser => "decision-diffuser",
         }
     }
 
@@ -66,6 +72,7 @@ impl Method {
             Method::SubgoalDiffuser => &["diffuser", "reachability"],
             Method::StraightLine => &["reachability"],
             Method::DiffusionPolicy => &["diffusion-policy"],
+            Method::DecisionDiffuser => &["decision-diffuser"],
             Method::Mppi | Method::Oracle => &[],
         }
     }
@@ -79,8 +86,17 @@ impl Method {
         threads: usize,
     ) -> Result<Box<dyn Planner>> {
         config.validate()?;
-        if self == Method::DiffusionPolicy {
-            return Ok(Box::new(PolicyPlanner::new(models.policy(model)?)));
+        let state_dim = model.num_keypoints() * 3;
+        match self {
+            Method::DiffusionPolicy => {
+                let policy = models.baseline(&models.policy, "Diffusion Policy", state_dim)?;
+                return Ok(Box::new(PolicyPlanner::new(policy)));
+            }
+            Method::DecisionDiffuser => {
+                let decision = models.baseline(&models.decision, "Decision Diffuser", state_dim)?;
+                return Ok(Box::new(DecisionPlanner::new(decision)));
+            }
+            _ => {}
         }
         if self == Method::Mppi {
             let planner =
@@ -94,7 +110,6 @@ impl Method {
             config.reach.clone(),
             threads,
         )?;
-        let state_dim = model.num_keypoints() * 3;
         let source: Box<dyn SubgoalSource> = match self {
             Method::Oracle => Box::new(Oracle::new(config.oracle_subgoals)),
             _ => {
@@ -160,11 +175,14 @@ pub struct Models {
     pub reachability: Option<Arc<ReachabilityModel>>,
     /// The Diffusion Policy baseline.
     pub policy: Option<Arc<DiffusionPolicy>>,
+    /// The Decision Diffuser baseline.
+    pub decision: Option<Arc<DecisionDiffuser>>,
 }
 
 impl Models {
     /// The models in `dir` (a training run or a shipped export: `dir/diffuser`,
-    /// `dir/reachability`, `dir/diffusion-policy`), loading only those `method` needs.
+    /// `dir/reachability`, `dir/diffusion-policy`, `dir/decision-diffuser`), loading only those
+    /// `method` needs.
     pub fn load(dir: &Path, method: Method) -> Result<Self> {
         let device = Device::Cpu;
         let mut models = Self::default();
@@ -177,27 +195,33 @@ impl Models {
                 "reachability" => {
                     models.reachability = Some(Arc::new(ReachabilityModel::load(&path, &device)?))
                 }
-                _ => models.policy = Some(Arc::new(DiffusionPolicy::load(&path, &device)?)),
+                "diffusion-policy" => {
+                    models.policy = Some(Arc::new(DiffusionPolicy::load(&path, &device)?))
+                }
+                _ => models.decision = Some(Arc::new(DecisionDiffuser::load(&path, &device)?)),
             }
         }
         Ok(models)
     }
 
-    fn policy(&self, model: &Model) -> Result<Arc<DiffusionPolicy>> {
-        let policy = self
-            .policy
+    /// The baseline `model` (called `name` in errors), if loaded and for states of
+    /// `state_dim` values.
+    fn baseline<B: Baseline>(
+        &self,
+        model: &Option<Arc<B>>,
+        name: &str,
+        state_dim: usize,
+    ) -> Result<Arc<B>> {
+        let model = model
             .clone()
-            .ok_or_else(|| Error::Models("this method needs a trained Diffusion Policy".into()))?;
-        let (d, state_dim) = (
-            policy.normalizers().keypoints.dim(),
-            model.num_keypoints() * 3,
-        );
+            .ok_or_else(|| Error::Models(format!("this method needs a trained {name}")))?;
+        let d = model.state_dim();
         if d != state_dim {
             return Err(Error::Models(format!(
-                "the policy reads states of {d} values, the task's have {state_dim}"
+                "the {name} reads states of {d} values, the task's have {state_dim}"
             )));
         }
-        Ok(policy)
+        Ok(model)
     }
 
     fn diffuser(&self, state_dim: usize) -> Result<Arc<SubgoalDiffuser>> {
@@ -225,5 +249,22 @@ impl Models {
             )));
         }
         Ok(model)
+    }
+}
+
+/// A learned baseline, by the size of the states it reads.
+trait Baseline {
+    fn state_dim(&self) -> usize;
+}
+
+impl Baseline for DiffusionPolicy {
+    fn state_dim(&self) -> usize {
+        self.normalizers().keypoints.dim()
+    }
+}
+
+impl Baseline for DecisionDiffuser {
+    fn state_dim(&self) -> usize {
+        self.normalizers().keypoints.dim()
     }
 }

@@ -68,9 +68,9 @@ impl Planner for PolicyPlanner {
         self.history.pop_front();
         if self.queue.is_empty() {
             let history: Vec<Vec<f32>> = self.history.iter().cloned().collect();
-            // Each chunk its own noise, from the episode's seed and the step.
-            let seed = self.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ step as u64;
-            let chunk = self.policy.act(&history, &self.goal, seed)?;
+            let chunk = self
+                .policy
+                .act(&history, &self.goal, sample_seed(self.seed, step))?;
             self.queue
                 .extend(chunk.iter().take(config.execute).map(|a| a.map(f64::from)));
         }
@@ -90,4 +90,9 @@ impl Planner for PolicyPlanner {
             elapsed: began.elapsed(),
         })
     }
+}
+
+/// The noise seed of a sample drawn at `step` of the episode of `seed`: each its own.
+pub(crate) fn sample_seed(seed: u64, step: usize) -> u64 {
+    seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ step as u64
 }

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use candle_core::{D, Device, Tensor};
 use subdiff_nn::checkpoint::{self, Checkpoint};
-use subdiff_nn::{Normalizer, Params, mish};
+use subdiff_nn::{Mlp, Normalizer, Params};
 
 use crate::config::ReachabilityConfig;
 use crate::error::{ReachabilityError, Result};
@@ -20,7 +20,7 @@ use crate::train::KIND;
 pub struct ReachabilityModel {
     config: ReachabilityConfig,
     params: Params,
-    layers: Vec<(Tensor, Tensor)>,
+    mlp: Mlp,
     normalizer: Normalizer,
 }
 
@@ -41,17 +41,13 @@ impl ReachabilityModel {
         mut params: Params,
     ) -> Result<Self> {
         config.validate().map_err(ReachabilityError::Config)?;
-        let mut layers = Vec::new();
-        let mut width = 3 * normalizer.dim();
-        for i in 0..config.layers {
-            layers.push(params.linear(&format!("hidden{i}"), width, config.hidden)?);
-            width = config.hidden;
-        }
-        layers.push(params.linear("logits", width, config.bins)?);
+        let hidden = vec![config.hidden; config.layers];
+        let inputs = 3 * normalizer.dim();
+        let mlp = Mlp::new(&mut params, "", inputs, &hidden, "logits", config.bins)?;
         Ok(Self {
             config: config.clone(),
             params,
-            layers,
+            mlp,
             normalizer,
         })
     }
@@ -79,7 +75,7 @@ impl ReachabilityModel {
         Self {
             config,
             params: self.params.clone(),
-            layers: self.layers.clone(),
+            mlp: self.mlp.clone(),
             normalizer: self.normalizer.clone(),
         }
     }
@@ -114,15 +110,8 @@ impl ReachabilityModel {
     pub fn logits(&self, a: &Tensor, b: &Tensor) -> Result<Tensor> {
         let (na, nb) = (self.normalizer.normalize(a)?, self.normalizer.normalize(b)?);
         let difference = (&nb - &na)?;
-        let mut x = Tensor::cat(&[&na, &nb, &difference], 1)?;
-        let last = self.layers.len() - 1;
-        for (i, (w, bias)) in self.layers.iter().enumerate() {
-            x = x.matmul(&w.t()?)?.broadcast_add(bias)?;
-            if i < last {
-                x = mish(&x)?;
-            }
-        }
-        Ok(x)
+        let x = Tensor::cat(&[&na, &nb, &difference], 1)?;
+        Ok(self.mlp.forward(&x)?)
     }
 
     /// d̂ for each pair, in steps. `a` and `b` hold N states of D values each (metres).

@@ -15,9 +15,10 @@ use subdiff_diffusion::{
     Conditioned, Held, NoiseSchedule, Prediction, Sampler, ScheduleConfig, TemporalUnet,
     UnetConfig, sample,
 };
-use subdiff_nn::{Normalizer, Params};
+use subdiff_nn::Params;
 
 use crate::error::{BaselineError, Result};
+use crate::shared::{Normalizers, UnetWidths, mismatch, read_checkpoint};
 
 pub use hindsight::{HindsightBatch, hindsight_batch};
 pub use train::{KIND, PolicyTrainConfig, PolicyTrainer, export};
@@ -34,7 +35,7 @@ pub struct PolicyConfig {
     pub observations: usize,
     /// The network's widths (its inputs follow from the rest: 3-D actions, the observations'
     /// and the goal's features as its global conditioning, nothing per position).
-    pub unet: PolicyUnet,
+    pub unet: UnetWidths,
     /// The noise schedule (100 steps).
     pub schedule: ScheduleConfig,
     /// What the network predicts (ε, Chi et al.'s choice).
@@ -51,7 +52,7 @@ impl Default for PolicyConfig {
             horizon: 16,
             execute: 8,
             observations: 2,
-            unet: PolicyUnet::default(),
+            unet: UnetWidths::default(),
             schedule: ScheduleConfig::default(),
             prediction: Prediction::Epsilon,
             clip_denoised: 1.0,
@@ -104,93 +105,20 @@ impl PolicyConfig {
     }
 }
 
-/// The policy network's widths.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PolicyUnet {
-    /// Channels of the first level (32, the diffuser's).
-    pub dim: usize,
-    /// Channel multipliers per level ((1, 2, 4): 16 actions, then 8, then 4 positions).
-    pub dim_mults: Vec<usize>,
-    /// Convolution kernel (5).
-    pub kernel: usize,
-    /// GroupNorm groups (8).
-    pub groups: usize,
-}
-
-impl Default for PolicyUnet {
-    fn default() -> Self {
-        Self {
-            dim: 32,
-            dim_mults: vec![1, 2, 4],
-            kernel: 5,
-            groups: 8,
-        }
-    }
-}
-
-/// The normalisers of what the policy reads and writes.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PolicyNormalizers {
-    /// Keypoints (of the observations and the goal), D.
-    pub keypoints: Normalizer,
-    /// The gripper's position, 3.
-    pub gripper: Normalizer,
-    /// The actions, 3.
-    pub action: Normalizer,
-}
-
-impl PolicyNormalizers {
-    const NAMES: [&'static str; 3] = ["keypoints", "gripper", "action"];
-
-    fn named_tensors(&self, device: &Device) -> Result<Vec<(String, Tensor)>> {
-        let mut tensors = Vec::new();
-        for (name, n) in Self::NAMES
-            .iter()
-            .zip([&self.keypoints, &self.gripper, &self.action])
-        {
-            tensors.extend(n.named_tensors_as(name, device)?);
-        }
-        Ok(tensors)
-    }
-
-    fn from_named(
-        tensors: &std::collections::BTreeMap<String, Tensor>,
-    ) -> std::result::Result<Self, String> {
-        let [keypoints, gripper, action] =
-            Self::NAMES.map(|name| Normalizer::from_named_as(tensors, name));
-        Ok(Self {
-            keypoints: keypoints?,
-            gripper: gripper?,
-            action: action?,
-        })
-    }
-}
-
 /// The trained policy.
 pub struct DiffusionPolicy {
     config: PolicyConfig,
     unet: TemporalUnet,
-    normalizers: PolicyNormalizers,
+    normalizers: Normalizers,
     schedule: NoiseSchedule,
 }
 
 impl DiffusionPolicy {
     /// A policy of `config` with `normalizers`, its network's parameters drawn from `params`.
-    pub fn new(
-        config: &PolicyConfig,
-        normalizers: PolicyNormalizers,
-        params: Params,
-    ) -> Result<Self> {
+    pub fn new(config: &PolicyConfig, normalizers: Normalizers, params: Params) -> Result<Self> {
         config.validate()?;
+        normalizers.check()?;
         let d = normalizers.keypoints.dim();
-        if normalizers.gripper.dim() != 3 || normalizers.action.dim() != 3 {
-            return Err(BaselineError::Config(format!(
-                "normalisers of {} and {} values for the gripper and the action (want 3)",
-                normalizers.gripper.dim(),
-                normalizers.action.dim()
-            )));
-        }
         Ok(Self {
             unet: TemporalUnet::new(&config.network(d), params)?,
             schedule: NoiseSchedule::cosine(&config.schedule),
@@ -210,7 +138,7 @@ impl DiffusionPolicy {
     }
 
     /// The normalisers.
-    pub fn normalizers(&self) -> &PolicyNormalizers {
+    pub fn normalizers(&self) -> &Normalizers {
         &self.normalizers
     }
 
@@ -295,9 +223,9 @@ impl DiffusionPolicy {
     /// The policy saved in the checkpoint folder `dir` (a training checkpoint or its inference
     /// export), with its EMA weights.
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
-        let (saved, config) = train::read_checkpoint(dir, device)?;
-        let mismatch = |p: String| BaselineError::Config(format!("{}: {p}", dir.display()));
-        let normalizers = PolicyNormalizers::from_named(&saved.tensors).map_err(mismatch)?;
+        let (saved, config): (_, PolicyTrainConfig) = read_checkpoint(dir, KIND, device)?;
+        let mismatch = mismatch(dir);
+        let normalizers = Normalizers::from_named(&saved.tensors).map_err(&mismatch)?;
         // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
         let params = Params::new(config.seed, device).with_limit(saved.scalars());
         let policy =
@@ -306,15 +234,11 @@ impl DiffusionPolicy {
             .unet
             .params()
             .load(&saved.tensors, "ema.")
-            .map_err(mismatch)?;
+            .map_err(&mismatch)?;
         Ok(policy)
     }
 
-    pub(crate) fn set_normalizers(&mut self, normalizers: PolicyNormalizers) {
+    pub(crate) fn set_normalizers(&mut self, normalizers: Normalizers) {
         self.normalizers = normalizers;
-    }
-
-    pub(crate) fn normalizer_tensors(&self) -> Result<Vec<(String, Tensor)>> {
-        self.normalizers.named_tensors(self.unet.params().device())
     }
 }

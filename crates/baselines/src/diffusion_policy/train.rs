@@ -10,12 +10,13 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use subdiff_dataset::Dataset;
 use subdiff_diffusion::{Conditioned, Held, LossWeighting, check_batch_and_ema, denoising_loss};
-use subdiff_nn::checkpoint::{self, Origin};
-use subdiff_nn::{AdamWConfig, Normalizer, Params, Training};
+use subdiff_nn::checkpoint::Origin;
+use subdiff_nn::{AdamWConfig, Params, Training};
 
 use super::hindsight::hindsight_batch;
-use super::{DiffusionPolicy, PolicyConfig, PolicyNormalizers};
+use super::{DiffusionPolicy, PolicyConfig};
 use crate::error::{BaselineError, Result};
+use crate::shared::{self, Normalizers, Run, check_ids, mismatch, read_checkpoint};
 
 /// The checkpoint kind.
 pub const KIND: &str = "diffusion-policy";
@@ -92,15 +93,8 @@ impl<'a> PolicyTrainer<'a> {
         params: Params,
     ) -> Result<Self> {
         let config = config.clone();
-        let d = dataset.num_keypoints() * 3;
         config.validate()?;
-        if ids.is_empty() || ids.iter().any(|&i| i >= dataset.len()) {
-            return Err(BaselineError::Config(format!(
-                "{} training trajectories named, of a dataset of {}: name at least one of it",
-                ids.len(),
-                dataset.len()
-            )));
-        }
+        check_ids(dataset, &ids)?;
         if dataset.horizon() < config.model.horizon {
             return Err(BaselineError::Config(format!(
                 "trajectories of {} steps cannot hold chunks of {} actions",
@@ -108,17 +102,7 @@ impl<'a> PolicyTrainer<'a> {
                 config.model.horizon
             )));
         }
-        let t = dataset.horizon();
-        let states = ids
-            .iter()
-            .flat_map(|&i| (0..=t).map(move |s| dataset.state(i, s)));
-        let grippers = ids.iter().flat_map(|&i| dataset.gripper(i).chunks_exact(3));
-        let actions = ids.iter().flat_map(|&i| dataset.actions(i).chunks_exact(3));
-        let normalizers = PolicyNormalizers {
-            keypoints: Normalizer::fit_range(states, d, 1e-3),
-            gripper: Normalizer::fit_range(grippers, 3, 1e-3),
-            action: Normalizer::fit_range(actions, 3, 1e-4),
-        };
+        let normalizers = Normalizers::fit(dataset, &ids);
         let policy = DiffusionPolicy::new(&config.model, normalizers, params)?;
         let training = Training::new(config.optimizer.clone(), policy.unet().params())?;
         Ok(Self {
@@ -213,17 +197,15 @@ impl<'a> PolicyTrainer<'a> {
 
     /// Saves weights, EMA (`ema.<name>`), optimiser moments, normalisers and config to `dir`.
     pub fn save(&self, dir: &Path) -> Result<()> {
-        let mut tensors = self.training.tensors(self.policy.unet().params())?;
-        tensors.extend(self.policy.normalizer_tensors()?);
-        let config = toml::Table::try_from(&self.config).expect("configs serialise");
-        Ok(checkpoint::save(
-            dir,
-            KIND,
-            self.steps(),
-            config,
-            Some(&self.origin),
-            &tensors,
-        )?)
+        Run {
+            kind: KIND,
+            config: &self.config,
+            origin: &self.origin,
+            training: &self.training,
+            params: self.policy.unet().params(),
+            normalizers: self.policy.normalizers(),
+        }
+        .save(dir)
     }
 
     /// Resumes the run saved in `dir` on the trajectories `ids` of `dataset`.
@@ -233,46 +215,26 @@ impl<'a> PolicyTrainer<'a> {
         ids: Vec<usize>,
         device: &Device,
     ) -> Result<Self> {
-        let (saved, config) = read_checkpoint(dir, device)?;
-        let mismatch = |p: String| BaselineError::Config(format!("{}: {p}", dir.display()));
+        let (saved, config): (_, PolicyTrainConfig) = read_checkpoint(dir, KIND, device)?;
+        let mismatch = mismatch(dir);
         let params = Params::new(config.seed, device).with_limit(saved.scalars());
         let mut trainer = Self::with_params(&config, dataset, ids, params)?;
         saved.ensure_origin(dir, &trainer.origin)?;
         trainer
             .training
             .restore(trainer.policy.unet().params(), saved.step, &saved.tensors)
-            .map_err(mismatch)?;
-        let normalizers = PolicyNormalizers::from_named(&saved.tensors).map_err(mismatch)?;
+            .map_err(&mismatch)?;
+        let normalizers = Normalizers::from_named(&saved.tensors).map_err(&mismatch)?;
         trainer.policy.set_normalizers(normalizers);
         Ok(trainer)
     }
-}
-
-/// The checkpoint in `dir` and its training config.
-pub(super) fn read_checkpoint(
-    dir: &Path,
-    device: &Device,
-) -> Result<(checkpoint::Checkpoint, PolicyTrainConfig)> {
-    let saved = checkpoint::load(dir, KIND, device)?;
-    let config = saved
-        .config
-        .clone()
-        .try_into()
-        .map_err(|e| BaselineError::Config(format!("{}: config: {e}", dir.display())))?;
-    Ok((saved, config))
 }
 
 /// Writes an inference export of the training checkpoint `from` into `to`: the config, the
 /// EMA weights and the normalisers (no raw weights, no optimiser moments).
 /// [`DiffusionPolicy::load`] reads it; training cannot resume from it.
 pub fn export(from: &Path, to: &Path) -> Result<()> {
-    let keep = |name: &str| {
-        name.starts_with("ema.")
-            || PolicyNormalizers::NAMES
-                .iter()
-                .any(|n| name.starts_with(&format!("{n}.")))
-    };
-    checkpoint::export(from, to, KIND, keep)?;
+    shared::export(from, to, KIND)?;
     // Refuse to leave an export that does not load.
     DiffusionPolicy::load(to, &Device::Cpu).map(|_| ())
 }

@@ -22,7 +22,7 @@ pub struct Entry {
 }
 
 /// Every row, in the table's order.
-pub const ENTRIES: [Entry; 6] = [
+pub const ENTRIES: [Entry; 7] = [
     Entry {
         name: "subgoal-diffuser",
         label: "Ours (Subgoal Diffuser)",
@@ -36,6 +36,13 @@ pub const ENTRIES: [Entry; 6] = [
         method: Method::DiffusionPolicy,
         overlay: None,
         paper: Some(["10 ± 6", "7.9 ± 3.5"]),
+    },
+    Entry {
+        name: "decision-diffuser",
+        label: "Decision Diffuser",
+        method: Method::DecisionDiffuser,
+        overlay: None,
+        paper: Some(["7.6 ± 1.7", "56 ± 9"]),
     },
     Entry {
         name: "mppi",

@@ -24,9 +24,9 @@ use rows::{Row, Unit};
 /// Options of `subdiff table`.
 #[derive(clap::Args)]
 pub struct TableArgs {
-    /// The table's rows (comma-separated): subgoal-diffuser (Ours), diffusion-policy, mppi,
-    /// no-redistribution (the ablation), and the control rows straight-line and oracle
-    /// (default: Table 1's rows whose models are shipped for the task).
+    /// The table's rows (comma-separated): subgoal-diffuser (Ours), diffusion-policy,
+    /// decision-diffuser, mppi, no-redistribution (the ablation), and the control rows
+    /// straight-line and oracle (default: Table 1's rows whose models are shipped for the task).
     #[arg(long, value_delimiter = ',', value_parser = entries::parse)]
     methods: Vec<&'static Entry>,
     /// Tasks (comma-separated).

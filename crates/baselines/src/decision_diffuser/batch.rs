@@ -1,0 +1,69 @@
+//! Training samples of the Decision Diffuser: windows of `horizon` consecutive states of a
+//! trajectory (its start uniform in 0 … T + 1 − H), whose first and last states are the ones
+//! the model is given, and, for the inverse dynamics, transitions (o_t, o_{t+1}, gripper_t,
+//! u_t) at a step uniform in 0 … T − 1 of a trajectory drawn on its own.
+
+use candle_core::{Device, Tensor};
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use subdiff_dataset::Dataset;
+
+use crate::error::{BaselineError, Result};
+
+/// A batch of B windows and B transitions, in metres.
+pub struct WindowBatch {
+    /// The windows' states, `[B, H, D]`.
+    pub states: Tensor,
+    /// The transitions' states at t, `[B, D]`.
+    pub from: Tensor,
+    /// Their states at t + 1, `[B, D]`.
+    pub to: Tensor,
+    /// The gripper at t, `[B, 3]`.
+    pub gripper: Tensor,
+    /// The action u_t, `[B, 3]`.
+    pub actions: Tensor,
+}
+
+/// Draws `size` windows of `horizon` states and `size` transitions from the trajectories
+/// `ids` of `dataset`.
+pub fn window_batch(
+    dataset: &Dataset,
+    ids: &[usize],
+    size: usize,
+    horizon: usize,
+    rng: &mut ChaCha8Rng,
+    device: &Device,
+) -> Result<WindowBatch> {
+    let t_max = dataset.horizon();
+    if ids.is_empty() || horizon > t_max + 1 || horizon < 2 {
+        return Err(BaselineError::Shape(format!(
+            "{} trajectories of {} states cannot give windows of {horizon} states",
+            ids.len(),
+            t_max + 1
+        )));
+    }
+    let d = dataset.num_keypoints() * 3;
+    let mut states = Vec::with_capacity(size * horizon * d);
+    let (mut from, mut to) = (Vec::with_capacity(size * d), Vec::with_capacity(size * d));
+    let (mut gripper, mut actions) = (Vec::with_capacity(size * 3), Vec::with_capacity(size * 3));
+    for _ in 0..size {
+        let i = ids[rng.random_range(0..ids.len())];
+        let start = rng.random_range(0..=t_max + 1 - horizon);
+        for s in start..start + horizon {
+            states.extend_from_slice(dataset.state(i, s));
+        }
+        let i = ids[rng.random_range(0..ids.len())];
+        let t = rng.random_range(0..t_max);
+        from.extend_from_slice(dataset.state(i, t));
+        to.extend_from_slice(dataset.state(i, t + 1));
+        gripper.extend_from_slice(&dataset.gripper(i)[3 * t..3 * t + 3]);
+        actions.extend_from_slice(&dataset.actions(i)[3 * t..3 * t + 3]);
+    }
+    Ok(WindowBatch {
+        states: Tensor::from_vec(states, (size, horizon, d), device)?,
+        from: Tensor::from_vec(from, (size, d), device)?,
+        to: Tensor::from_vec(to, (size, d), device)?,
+        gripper: Tensor::from_vec(gripper, (size, 3), device)?,
+        actions: Tensor::from_vec(actions, (size, 3), device)?,
+    })
+}
