@@ -4,15 +4,16 @@
 //!
 //! - [`DiffusionPolicy`] (Chi et al., 2023), goal-conditioned with hindsight relabelling: a
 //!   DDPM over chunks of the next 16 gripper actions, FiLM-conditioned on the last two
-//!   observations and the goal; [`PolicyTrainer`] trains it ([`hindsight_batch`]), with an EMA
-//!   of the weights and exact resumption; [`DiffusionPolicy::act`] samples a chunk by DDIM.
+//!   observations and the goal; [`PolicyTrainer`] trains it ([`hindsight_batch`]);
+//!   [`DiffusionPolicy::act`] samples a chunk by DDIM.
 //! - [`DecisionDiffuser`] (Ajay et al., 2023): a diffusion over a dense trajectory of 100
 //!   object states, the current one and the goal held at its ends, and an inverse-dynamics MLP
 //!   (o_t, o_{t+1}, gripper) → u_t; [`DecisionTrainer`] trains both at once
 //!   ([`window_batch`]); [`DecisionDiffuser::plan`] and [`DecisionDiffuser::act`].
 //!
-//! Both share [`UnetWidths`], their [`Normalizers`] and their checkpoints' layout: the EMA
-//! weights under `ema.`, the normalisers, the training config, the dataset's origin.
+//! Both are [`Learned`]: one [`BaselineTrainer`] trains either (AdamW, an EMA of the weights,
+//! checkpoints that resume exactly), [`export`] writes its inference export and [`load`] reads
+//! it back. They share [`UnetWidths`] and [`Normalizers`].
 //!
 //! ```
 //! use candle_core::Device;
@@ -45,7 +46,7 @@
 //! }
 //!
 //! // A chunk of 16 actions from the last two observations (keypoint, then gripper).
-//! let policy = trainer.ema_policy()?;
+//! let policy = trainer.ema_model()?;
 //! let history = vec![vec![0.0, 0.0, 0.0, -0.05, 0.0, 0.0], vec![0.01, 0.0, 0.0, -0.04, 0.0, 0.0]];
 //! let chunk = policy.act(&history, &[0.15, 0.0, 0.0], 7)?;
 //! assert_eq!(chunk.len(), 16);
@@ -57,14 +58,16 @@ mod decision_diffuser;
 mod diffusion_policy;
 mod error;
 mod shared;
+mod trainer;
 
 pub use decision_diffuser::{
     DecisionConfig, DecisionDiffuser, DecisionTrainConfig, DecisionTrainer, InverseConfig,
-    KIND as DECISION_KIND, WindowBatch, export as export_decision, window_batch,
+    KIND as DECISION_KIND, WindowBatch, window_batch,
 };
 pub use diffusion_policy::{
     DiffusionPolicy, HindsightBatch, KIND as POLICY_KIND, PolicyConfig, PolicyTrainConfig,
-    PolicyTrainer, export as export_policy, hindsight_batch,
+    PolicyTrainer, hindsight_batch,
 };
 pub use error::{BaselineError, Result};
 pub use shared::{Normalizers, UnetWidths};
+pub use trainer::{BaselineTrainConfig, BaselineTrainer, Learned, ModelConfig, export, load};

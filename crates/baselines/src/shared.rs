@@ -1,16 +1,12 @@
-//! What both baselines share: the U-Net's widths, the normalisers of what they read and write
-//! (keypoints, gripper, actions; fit on the training trajectories by their range), and their
-//! runs' checkpoints (save, read, export).
+//! What both baselines' models share: the U-Net's widths and the normalisers of what they read
+//! and write (keypoints, gripper, actions; fit on the training trajectories by their range).
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
 use candle_core::{Device, Tensor};
-use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use subdiff_dataset::Dataset;
-use subdiff_nn::checkpoint::{self, Checkpoint, Origin};
-use subdiff_nn::{Normalizer, Params, Training};
+use subdiff_nn::Normalizer;
 
 use crate::error::{BaselineError, Result};
 
@@ -102,75 +98,4 @@ impl Normalizers {
             action: action?,
         })
     }
-}
-
-/// A baseline's training run as a checkpoint: what it saves and where it came from.
-pub(crate) struct Run<'a, C> {
-    pub kind: &'static str,
-    pub config: &'a C,
-    pub origin: &'a Origin,
-    pub training: &'a Training,
-    pub params: &'a Params,
-    pub normalizers: &'a Normalizers,
-}
-
-impl<C: Serialize> Run<'_, C> {
-    /// Saves weights, EMA (`ema.<name>`), optimiser moments, normalisers and config to `dir`.
-    pub fn save(&self, dir: &Path) -> Result<()> {
-        let mut tensors = self.training.tensors(self.params)?;
-        tensors.extend(self.normalizers.named_tensors(self.params.device())?);
-        let config = toml::Table::try_from(self.config).expect("configs serialise");
-        Ok(checkpoint::save(
-            dir,
-            self.kind,
-            self.training.steps(),
-            config,
-            Some(self.origin),
-            &tensors,
-        )?)
-    }
-}
-
-/// The checkpoint of `kind` in `dir` and its training config.
-pub(crate) fn read_checkpoint<C: DeserializeOwned>(
-    dir: &Path,
-    kind: &str,
-    device: &Device,
-) -> Result<(Checkpoint, C)> {
-    let saved = checkpoint::load(dir, kind, device)?;
-    let config = saved
-        .config
-        .clone()
-        .try_into()
-        .map_err(|e| BaselineError::Config(format!("{}: config: {e}", dir.display())))?;
-    Ok((saved, config))
-}
-
-/// `dir`'s error for a checkpoint that does not fit its model.
-pub(crate) fn mismatch(dir: &Path) -> impl Fn(String) -> BaselineError + '_ {
-    move |problem| BaselineError::Config(format!("{}: {problem}", dir.display()))
-}
-
-/// Writes an inference export of the training checkpoint `from` (of `kind`) into `to`: the
-/// config, the EMA weights and the normalisers (no raw weights, no optimiser moments).
-pub(crate) fn export(from: &Path, to: &Path, kind: &str) -> Result<()> {
-    let keep = |name: &str| {
-        name.starts_with("ema.")
-            || Normalizers::NAMES
-                .iter()
-                .any(|n| name.starts_with(&format!("{n}.")))
-    };
-    Ok(checkpoint::export(from, to, kind, keep)?)
-}
-
-/// Checks a training's trajectories: at least one, all in `dataset`.
-pub(crate) fn check_ids(dataset: &Dataset, ids: &[usize]) -> Result<()> {
-    if ids.is_empty() || ids.iter().any(|&i| i >= dataset.len()) {
-        return Err(BaselineError::Config(format!(
-            "{} training trajectories named, of a dataset of {}: name at least one of it",
-            ids.len(),
-            dataset.len()
-        )));
-    }
-    Ok(())
 }

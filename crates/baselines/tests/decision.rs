@@ -6,7 +6,7 @@ mod common;
 
 use candle_core::Device;
 use common::pushes;
-use subdiff_baselines::{DecisionDiffuser, DecisionTrainConfig, DecisionTrainer, export_decision};
+use subdiff_baselines::{DecisionDiffuser, DecisionTrainConfig, DecisionTrainer};
 
 fn small() -> DecisionTrainConfig {
     let mut config = DecisionTrainConfig::default();
@@ -90,7 +90,7 @@ fn checkpoints_resume_bit_for_bit_and_the_export_plans_as_the_ema_model() {
     }
 
     trainer.save(&run).unwrap();
-    export_decision(&run, &export).unwrap();
+    subdiff_baselines::export::<DecisionDiffuser>(&run, &export).unwrap();
     let loaded = DecisionDiffuser::load(&export, &device).unwrap();
     let ema = trainer.ema_model().unwrap();
     let (start, goal) = ([0.0f32, 0.0, 0.0], [0.1f32, 0.0, 0.0]);

@@ -6,7 +6,7 @@ mod common;
 
 use candle_core::Device;
 use common::pushes;
-use subdiff_baselines::{DiffusionPolicy, PolicyTrainConfig, PolicyTrainer, export_policy};
+use subdiff_baselines::{DiffusionPolicy, PolicyTrainConfig, PolicyTrainer};
 
 fn small() -> PolicyTrainConfig {
     let mut config = PolicyTrainConfig::default();
@@ -43,17 +43,17 @@ fn the_policy_acts_towards_the_goal_it_was_never_told_but_in_hindsight() {
             })
             .sum::<usize>()
     };
-    let untrained = towards(&trainer.ema_policy().unwrap());
+    let untrained = towards(&trainer.ema_model().unwrap());
     assert!(untrained <= 24, "{untrained} of 40 before training");
     for _ in 0..1500 {
         assert!(trainer.step().unwrap().is_finite());
     }
-    let right = towards(&trainer.ema_policy().unwrap());
+    let right = towards(&trainer.ema_model().unwrap());
     assert!(right >= 36, "{right} of 40 chunks pushed towards the goal");
 }
 
 #[test]
-fn checkpoints_resume_bit_for_bit_and_the_export_acts_as_the_ema_policy() {
+fn checkpoints_resume_bit_for_bit_and_the_export_acts_as_the_ema_model() {
     let dataset = pushes();
     let ids: Vec<usize> = (0..40).collect();
     let device = Device::Cpu;
@@ -71,9 +71,9 @@ fn checkpoints_resume_bit_for_bit_and_the_export_acts_as_the_ema_policy() {
     }
 
     trainer.save(&run).unwrap();
-    export_policy(&run, &export).unwrap();
+    subdiff_baselines::export::<DiffusionPolicy>(&run, &export).unwrap();
     let loaded = DiffusionPolicy::load(&export, &device).unwrap();
-    let ema = trainer.ema_policy().unwrap();
+    let ema = trainer.ema_model().unwrap();
     assert_eq!(push_x(&loaded, 0.0, 0.1, 3), push_x(&ema, 0.0, 0.1, 3));
     // The export holds no optimiser moments: it is smaller, and training cannot resume from it.
     let size = |d: &std::path::Path| {

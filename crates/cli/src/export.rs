@@ -7,6 +7,8 @@
 use std::path::PathBuf;
 use std::process::Command;
 
+use subdiff_baselines::{DecisionDiffuser, DiffusionPolicy, export};
+
 use anyhow::{Context, Result};
 use serde::Serialize;
 use subdiff_planner::Method;
@@ -73,8 +75,8 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         match folder {
             "diffuser" => subdiff_diffusion::export(&from, &to)?,
             "reachability" => subdiff_reachability::export(&from, &to)?,
-            "diffusion-policy" => subdiff_baselines::export_policy(&from, &to)?,
-            _ => subdiff_baselines::export_decision(&from, &to)?,
+            "diffusion-policy" => export::<DiffusionPolicy>(&from, &to)?,
+            _ => export::<DecisionDiffuser>(&from, &to)?,
         }
     }
     let step = |stage: &str| -> Result<Option<u64>> {

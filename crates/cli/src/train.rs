@@ -10,7 +10,10 @@ use anyhow::{Context, Result};
 use candle_core::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Deserialize;
-use subdiff_baselines::{DecisionTrainConfig, DecisionTrainer, PolicyTrainConfig, PolicyTrainer};
+use subdiff_baselines::{
+    BaselineTrainConfig, BaselineTrainer, DecisionDiffuser, DecisionTrainConfig, DiffusionPolicy,
+    Learned, PolicyTrainConfig,
+};
 use subdiff_dataset::Dataset;
 use subdiff_diffusion::{
     CloudSpec, DiffusionTrainer, GlobalScene, LocalScene, SceneConfig,
@@ -167,11 +170,11 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         Method::SubgoalDiffuser => {}
         Method::DiffusionPolicy => {
             let run = BaselineRun::new(&config, &config_path, &dataset, &dataset_path, &out);
-            return run.train::<PolicyTrainer>(&config.policy);
+            return run.train::<DiffusionPolicy>(&config.policy);
         }
         Method::DecisionDiffuser => {
             let run = BaselineRun::new(&config, &config_path, &dataset, &dataset_path, &out);
-            return run.train::<DecisionTrainer>(&config.decision);
+            return run.train::<DecisionDiffuser>(&config.decision);
         }
         other => anyhow::bail!(
             "{other} has no trained model of its own (train trains subgoal-diffuser, \
@@ -327,142 +330,41 @@ impl<'a> BaselineRun<'a> {
         }
     }
 
-    /// Trains (or resumes) the baseline `B` of `wanted`.
-    fn train<B: Baseline<'a>>(&self, wanted: &B::Config) -> Result<()> {
-        B::validate(wanted)
-            .with_context(|| format!("{}: {}", self.config_path.display(), B::SECTION))?;
+    /// Trains (or resumes) the baseline `M` of `wanted`.
+    fn train<M: Learned>(&self, wanted: &BaselineTrainConfig<M::Config>) -> Result<()> {
+        wanted
+            .validate()
+            .with_context(|| format!("{}: {}", self.config_path.display(), M::KIND))?;
         let ids = split(self.dataset, self.config.reachability.holdout_every, false);
-        let name = B::METHOD.name();
-        let dir = self.out.join(name);
+        let dir = self.out.join(M::KIND);
         let device = Device::Cpu;
         let mut trainer = if dir.join("checkpoint.toml").exists() {
-            let trainer = B::resume(&dir, self.dataset, ids, &device)?;
-            ensure_same_run(&dir, trainer.same_run(wanted), self.config_path)?;
+            let trainer = BaselineTrainer::<M>::resume(&dir, self.dataset, ids, &device)?;
+            let saved = BaselineTrainConfig {
+                steps: wanted.steps,
+                ..trainer.config().clone()
+            };
+            ensure_same_run(&dir, &saved == wanted, self.config_path)?;
             say!("resuming {} at step {}", dir.display(), trainer.steps());
             trainer
         } else {
-            B::new(wanted, self.dataset, ids, &device)
+            BaselineTrainer::<M>::new(wanted, self.dataset, ids, &device)
                 .with_context(|| format!("{}", self.dataset_path.display()))?
         };
         say!(
-            "{}, from {}",
-            trainer.describe(),
+            "{}, {} steps of {} samples from {}",
+            trainer.model().describe(),
+            wanted.steps,
+            wanted.batch_size,
             self.dataset_path.display()
         );
-        let total = B::total(wanted);
+        let total = wanted.steps as u64;
         run_stage(
-            name,
+            M::KIND,
             &mut trainer,
             &dir,
             total,
             self.config.checkpoint_every,
-        )
-    }
-}
-
-/// A baseline's trainer, as `train` drives it.
-trait Baseline<'a>: Stage + Sized {
-    /// Its training config.
-    type Config;
-    /// Its method (whose name is its folder's).
-    const METHOD: Method;
-    /// Its section of the config file.
-    const SECTION: &'static str;
-    fn validate(config: &Self::Config) -> Result<()>;
-    fn new(
-        config: &Self::Config,
-        dataset: &'a Dataset,
-        ids: Vec<usize>,
-        device: &Device,
-    ) -> Result<Self>;
-    fn resume(dir: &Path, dataset: &'a Dataset, ids: Vec<usize>, device: &Device) -> Result<Self>;
-    /// Its training steps.
-    fn total(config: &Self::Config) -> u64;
-    /// Whether it was started with `config` (its steps may differ).
-    fn same_run(&self, config: &Self::Config) -> bool;
-    /// A line on what it trains.
-    fn describe(&self) -> String;
-}
-
-impl<'a> Baseline<'a> for PolicyTrainer<'a> {
-    type Config = PolicyTrainConfig;
-    const METHOD: Method = Method::DiffusionPolicy;
-    const SECTION: &'static str = "policy";
-    fn validate(config: &Self::Config) -> Result<()> {
-        Ok(config.validate()?)
-    }
-    fn new(
-        config: &Self::Config,
-        dataset: &'a Dataset,
-        ids: Vec<usize>,
-        device: &Device,
-    ) -> Result<Self> {
-        Ok(PolicyTrainer::new(config, dataset, ids, device)?)
-    }
-    fn resume(dir: &Path, dataset: &'a Dataset, ids: Vec<usize>, device: &Device) -> Result<Self> {
-        Ok(PolicyTrainer::resume(dir, dataset, ids, device)?)
-    }
-    fn total(config: &Self::Config) -> u64 {
-        config.steps as u64
-    }
-    fn same_run(&self, config: &Self::Config) -> bool {
-        let saved = PolicyTrainConfig {
-            steps: config.steps,
-            ..self.config().clone()
-        };
-        &saved == config
-    }
-    fn describe(&self) -> String {
-        let (config, model) = (self.config(), &self.config().model);
-        format!(
-            "diffusion policy: {} parameters, chunks of {} actions ({} executed) after {} observations, {} steps of {} samples",
-            self.policy().unet().params().count(),
-            model.horizon,
-            model.execute,
-            model.observations,
-            config.steps,
-            config.batch_size,
-        )
-    }
-}
-
-impl<'a> Baseline<'a> for DecisionTrainer<'a> {
-    type Config = DecisionTrainConfig;
-    const METHOD: Method = Method::DecisionDiffuser;
-    const SECTION: &'static str = "decision";
-    fn validate(config: &Self::Config) -> Result<()> {
-        Ok(config.validate()?)
-    }
-    fn new(
-        config: &Self::Config,
-        dataset: &'a Dataset,
-        ids: Vec<usize>,
-        device: &Device,
-    ) -> Result<Self> {
-        Ok(DecisionTrainer::new(config, dataset, ids, device)?)
-    }
-    fn resume(dir: &Path, dataset: &'a Dataset, ids: Vec<usize>, device: &Device) -> Result<Self> {
-        Ok(DecisionTrainer::resume(dir, dataset, ids, device)?)
-    }
-    fn total(config: &Self::Config) -> u64 {
-        config.steps as u64
-    }
-    fn same_run(&self, config: &Self::Config) -> bool {
-        let saved = DecisionTrainConfig {
-            steps: config.steps,
-            ..self.config().clone()
-        };
-        &saved == config
-    }
-    fn describe(&self) -> String {
-        let (config, model) = (self.config(), &self.config().model);
-        format!(
-            "decision diffuser: {} parameters, plans of {} states replanned every {} steps, {} steps of {} windows",
-            self.model().params().count(),
-            model.horizon,
-            model.replan,
-            config.steps,
-            config.batch_size,
         )
     }
 }
@@ -509,27 +411,15 @@ impl Stage for DiffusionTrainer<'_> {
     }
 }
 
-impl Stage for PolicyTrainer<'_> {
+impl<M: Learned> Stage for BaselineTrainer<'_, M> {
     fn steps(&self) -> u64 {
-        PolicyTrainer::steps(self)
+        BaselineTrainer::steps(self)
     }
     fn step(&mut self) -> Result<f32> {
-        Ok(PolicyTrainer::step(self)?)
+        Ok(BaselineTrainer::step(self)?)
     }
     fn save(&self, dir: &Path) -> Result<()> {
-        Ok(PolicyTrainer::save(self, dir)?)
-    }
-}
-
-impl Stage for DecisionTrainer<'_> {
-    fn steps(&self) -> u64 {
-        DecisionTrainer::steps(self)
-    }
-    fn step(&mut self) -> Result<f32> {
-        Ok(DecisionTrainer::step(self)?)
-    }
-    fn save(&self, dir: &Path) -> Result<()> {
-        Ok(DecisionTrainer::save(self, dir)?)
+        Ok(BaselineTrainer::save(self, dir)?)
     }
 }
 

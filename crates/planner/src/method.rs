@@ -7,7 +7,7 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 use candle_core::Device;
-use subdiff_baselines::{DecisionDiffuser, DiffusionPolicy};
+use subdiff_baselines::{DecisionDiffuser, DiffusionPolicy, Learned};
 use subdiff_diffusion::{DiffuserConfig, SubgoalDiffuser};
 use subdiff_dynamics::Model;
 use subdiff_reachability::ReachabilityModel;
@@ -206,7 +206,7 @@ impl Models {
 
     /// The baseline `model` (called `name` in errors), if loaded and for states of
     /// `state_dim` values.
-    fn baseline<B: Baseline>(
+    fn baseline<B: Learned>(
         &self,
         model: &Option<Arc<B>>,
         name: &str,
@@ -215,7 +215,7 @@ impl Models {
         let model = model
             .clone()
             .ok_or_else(|| Error::Models(format!("this method needs a trained {name}")))?;
-        let d = model.state_dim();
+        let d = model.normalizers().keypoints.dim();
         if d != state_dim {
             return Err(Error::Models(format!(
                 "the {name} reads states of {d} values, the task's have {state_dim}"
@@ -252,19 +252,3 @@ impl Models {
     }
 }
 
-/// A learned baseline, by the size of the states it reads.
-trait Baseline {
-    fn state_dim(&self) -> usize;
-}
-
-impl Baseline for DiffusionPolicy {
-    fn state_dim(&self) -> usize {
-        self.normalizers().keypoints.dim()
-    }
-}
-
-impl Baseline for DecisionDiffuser {
-    fn state_dim(&self) -> usize {
-        self.normalizers().keypoints.dim()
-    }
-}

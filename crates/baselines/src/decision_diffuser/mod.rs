@@ -24,10 +24,10 @@ use subdiff_diffusion::{
 use subdiff_nn::{Mlp, Params};
 
 use crate::error::{BaselineError, Result};
-use crate::shared::{Normalizers, UnetWidths, mismatch, read_checkpoint};
+use crate::shared::{Normalizers, UnetWidths};
 
 pub use batch::{WindowBatch, window_batch};
-pub use train::{DecisionTrainConfig, DecisionTrainer, KIND, export};
+pub use train::{DecisionTrainConfig, DecisionTrainer, KIND};
 
 /// The model's shape, sampling and replanning.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -287,18 +287,7 @@ impl DecisionDiffuser {
     /// The model saved in the checkpoint folder `dir` (a training checkpoint or its inference
     /// export), with its EMA weights.
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
-        let (saved, config): (_, DecisionTrainConfig) = read_checkpoint(dir, KIND, device)?;
-        let mismatch = mismatch(dir);
-        let normalizers = Normalizers::from_named(&saved.tensors).map_err(&mismatch)?;
-        // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
-        let params = Params::new(config.seed, device).with_limit(saved.scalars());
-        let model =
-            Self::new(&config.model, normalizers, params).map_err(|e| mismatch(e.to_string()))?;
-        model
-            .params()
-            .load(&saved.tensors, "ema.")
-            .map_err(&mismatch)?;
-        Ok(model)
+        crate::trainer::load(dir, device)
     }
 
     pub(crate) fn set_normalizers(&mut self, normalizers: Normalizers) {

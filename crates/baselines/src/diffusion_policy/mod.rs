@@ -18,10 +18,10 @@ use subdiff_diffusion::{
 use subdiff_nn::Params;
 
 use crate::error::{BaselineError, Result};
-use crate::shared::{Normalizers, UnetWidths, mismatch, read_checkpoint};
+use crate::shared::{Normalizers, UnetWidths};
 
 pub use hindsight::{HindsightBatch, hindsight_batch};
-pub use train::{KIND, PolicyTrainConfig, PolicyTrainer, export};
+pub use train::{KIND, PolicyTrainConfig, PolicyTrainer};
 
 /// The policy's shape and sampling.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -223,19 +223,7 @@ impl DiffusionPolicy {
     /// The policy saved in the checkpoint folder `dir` (a training checkpoint or its inference
     /// export), with its EMA weights.
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
-        let (saved, config): (_, PolicyTrainConfig) = read_checkpoint(dir, KIND, device)?;
-        let mismatch = mismatch(dir);
-        let normalizers = Normalizers::from_named(&saved.tensors).map_err(&mismatch)?;
-        // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
-        let params = Params::new(config.seed, device).with_limit(saved.scalars());
-        let policy =
-            Self::new(&config.model, normalizers, params).map_err(|e| mismatch(e.to_string()))?;
-        policy
-            .unet
-            .params()
-            .load(&saved.tensors, "ema.")
-            .map_err(&mismatch)?;
-        Ok(policy)
+        crate::trainer::load(dir, device)
     }
 
     pub(crate) fn set_normalizers(&mut self, normalizers: Normalizers) {
