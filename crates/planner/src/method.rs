@@ -251,4 +251,3 @@ impl Models {
         Ok(model)
     }
 }
-

@@ -1,7 +1,7 @@
 //! The rows of Table 1 that exist: a method, the planner config it runs with (an ablation's
 //! file read over the base config) and the paper's numbers.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use subdiff_planner::{Method, PlannerConfig};
@@ -17,17 +17,21 @@ pub struct Entry {
     pub method: Method,
     /// The ablation's config in `assets/configs/`, read over the base planner config.
     pub overlay: Option<&'static str>,
+    /// The ablation's own models, a folder of `assets/checkpoints/<task>/` (none: the task's
+    /// shipped models, Ours').
+    pub models: Option<&'static str>,
     /// The paper's Table 1, rope then notebook (mean ± std, cm, as printed), if it has the row.
     pub paper: Option<[&'static str; 2]>,
 }
 
 /// Every row, in the table's order.
-pub const ENTRIES: [Entry; 7] = [
+pub const ENTRIES: [Entry; 9] = [
     Entry {
         name: "subgoal-diffuser",
         label: "Ours (Subgoal Diffuser)",
         method: Method::SubgoalDiffuser,
         overlay: None,
+        models: None,
         paper: Some(["2.2 ± 0.9", "1.6 ± 2.4"]),
     },
     Entry {
@@ -35,6 +39,7 @@ pub const ENTRIES: [Entry; 7] = [
         label: "Diffusion Policy",
         method: Method::DiffusionPolicy,
         overlay: None,
+        models: None,
         paper: Some(["10 ± 6", "7.9 ± 3.5"]),
     },
     Entry {
@@ -42,6 +47,7 @@ pub const ENTRIES: [Entry; 7] = [
         label: "Decision Diffuser",
         method: Method::DecisionDiffuser,
         overlay: None,
+        models: None,
         paper: Some(["7.6 ± 1.7", "56 ± 9"]),
     },
     Entry {
@@ -49,13 +55,31 @@ pub const ENTRIES: [Entry; 7] = [
         label: "MPPI",
         method: Method::Mppi,
         overlay: None,
+        models: None,
         paper: Some(["6.3 ± 5.4", "3.1 ± 4.0"]),
+    },
+    Entry {
+        name: "fixed-horizon",
+        label: "Ours w/ fixed # subgoals + fixed horizon",
+        method: Method::SubgoalDiffuser,
+        overlay: Some("ablations/fixed-horizon.toml"),
+        models: Some("ablations/finest-level"),
+        paper: Some(["3.6 ± 1.8", "8.7 ± 12"]),
+    },
+    Entry {
+        name: "no-coarse-to-fine",
+        label: "Ours w/o coarse-to-fine",
+        method: Method::SubgoalDiffuser,
+        overlay: None,
+        models: Some("ablations/no-coarse-to-fine"),
+        paper: Some(["2.5 ± 0.7", "9.5 ± 9.6"]),
     },
     Entry {
         name: "no-redistribution",
         label: "Ours w/o subgoal redistribution",
         method: Method::SubgoalDiffuser,
         overlay: Some("ablations/no-redistribution.toml"),
+        models: None,
         paper: Some(["2.6 ± 0.8", "2.4 ± 3.4"]),
     },
     Entry {
@@ -63,6 +87,7 @@ pub const ENTRIES: [Entry; 7] = [
         label: "Ours' loop, straight-line subgoals (control)",
         method: Method::StraightLine,
         overlay: None,
+        models: None,
         paper: None,
     },
     Entry {
@@ -70,6 +95,7 @@ pub const ENTRIES: [Entry; 7] = [
         label: "MPPI on the goal script's states (oracle)",
         method: Method::Oracle,
         overlay: None,
+        models: None,
         paper: None,
     },
 ];
@@ -96,10 +122,19 @@ impl Entry {
         Ok(config)
     }
 
+    /// Its models on `task`: `assets/checkpoints/<task>`, or its own folder there.
+    pub fn models(&self, task: &str) -> PathBuf {
+        let shipped = crate::eval::shipped_models(task);
+        match self.models {
+            Some(folder) => shipped.join(folder),
+            None => shipped,
+        }
+    }
+
     /// Whether it runs by default on `task`: a row of Table 1 whose models are shipped in
     /// `assets/checkpoints/<task>`.
     pub fn by_default(&self, task: &str) -> bool {
-        let shipped = crate::eval::shipped_models(task);
+        let shipped = self.models(task);
         self.paper.is_some()
             && self
                 .method
@@ -121,6 +156,8 @@ pub fn parse(name: &str) -> Result<&'static Entry, String> {
 
 #[cfg(test)]
 mod tests {
+    use subdiff_planner::Resolution;
+
     use super::*;
 
     #[test]
@@ -139,6 +176,21 @@ mod tests {
         let mut same = ablation.clone();
         same.generator.redistribution = true;
         assert_eq!(same, ours);
+        let fixed = Entry::by_name("fixed-horizon")
+            .unwrap()
+            .config(&base)
+            .unwrap();
+        assert_eq!(fixed.generator.resolution, Resolution::Fixed(1));
+        let mut same = fixed.clone();
+        same.generator.resolution = ours.generator.resolution;
+        assert_eq!(same, ours);
+        // The ablations with models of their own read them from a folder of the task's.
+        let own = Entry::by_name("no-coarse-to-fine").unwrap();
+        assert!(
+            own.models("rope")
+                .ends_with("rope/ablations/no-coarse-to-fine")
+        );
+        assert!(ENTRIES[0].models("rope").ends_with("checkpoints/rope"));
         assert!(
             Entry::by_name("ours")
                 .unwrap_err()

@@ -15,7 +15,7 @@ use anyhow::{Result, bail};
 use subdiff_tasks::{Task, TestSet, task_by_name};
 
 use crate::episodes::{self, Episodes};
-use crate::eval::{shipped_models, steps_bar};
+use crate::eval::steps_bar;
 use crate::kept::Keeper;
 use crate::runs::runs;
 use entries::{ENTRIES, Entry};
@@ -25,8 +25,9 @@ use rows::{Row, Unit};
 #[derive(clap::Args)]
 pub struct TableArgs {
     /// The table's rows (comma-separated): subgoal-diffuser (Ours), diffusion-policy,
-    /// decision-diffuser, mppi, no-redistribution (the ablation), and the control rows
-    /// straight-line and oracle (default: Table 1's rows whose models are shipped for the task).
+    /// decision-diffuser, mppi, the ablations fixed-horizon, no-coarse-to-fine and
+    /// no-redistribution, and the control rows straight-line and oracle (default: Table 1's rows
+    /// whose models are shipped for the task).
     #[arg(long, value_delimiter = ',', value_parser = entries::parse)]
     methods: Vec<&'static Entry>,
     /// Tasks (comma-separated).
@@ -121,7 +122,7 @@ impl Setting {
         Ok(pairs)
     }
 
-    /// The keeper of a row's episodes on a task and set (the shipped models), in
+    /// The keeper of a row's episodes on a task and set (its models), in
     /// runs/table/<task>-<set>-<row>.
     fn keeper(&self, task: &dyn Task, set: &str, entry: &Entry) -> Result<Keeper> {
         let kept = runs(&format!(
@@ -135,7 +136,7 @@ impl Setting {
             task,
             entry.method,
             &config,
-            &shipped_models(task.name()),
+            &entry.models(task.name()),
         )
     }
 
@@ -148,7 +149,7 @@ impl Setting {
         threads: usize,
     ) -> Result<Episodes<'a>> {
         let keeper = self.keeper(task, set, entry)?;
-        let (config, models) = (entry.config(&self.config)?, shipped_models(task.name()));
+        let (config, models) = (entry.config(&self.config)?, entry.models(task.name()));
         let steps = self.steps(task);
         Episodes::new(task, entry.method, &config, &models, threads, keeper, steps)
     }
