@@ -81,7 +81,7 @@ pub use interpolation::{even_positions, interpolation_matrix};
 pub use model::{DiffuserConfig, LevelQuery, Normalization, SubgoalDiffuser};
 pub use process::{
     Conditioned, Denoiser, Held, LossWeighting, Prediction, Sampler, denoising_loss, gaussian,
-    inpaint, q_sample, sample,
+    inpaint, prefix_mask, q_sample, sample,
 };
 pub use scene::{
     CloudSpec, GlobalScene, LocalScene, PointNet, PointNetConfig, SceneCnn, SceneCnnConfig,

@@ -1,7 +1,8 @@
 //! The diffusion process over chains (Ho et al. 2020; DDIM: Song et al. 2021). The positions a
 //! [`Held`] names are inpainted: held at their given values in the input of every denoising
 //! step, and left out of the loss — for the subgoal chains, the first and last states, o_cur
-//! and o_G; for a policy's action chunk, none.
+//! and o_G; for a policy's action chunk, none; for a receding horizon, a mask per chain (its
+//! past states and its goal).
 //!
 //! Chains are `[B, D, M]` in the normaliser's units. The network is any [`Denoiser`]: the
 //! process knows nothing of its architecture, and the network nothing of the schedule.
@@ -99,22 +100,37 @@ pub fn gaussian(shape: &[usize], rng: &mut ChaCha8Rng, device: &Device) -> Resul
 }
 
 /// Which positions of the chains are given rather than generated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Held {
+#[derive(Debug, Clone, Copy)]
+pub enum Held<'a> {
     /// The first and last (o_cur and o_G, of a subgoal chain).
     Ends,
     /// None: every position is generated (a policy's action chunk).
     Nothing,
+    /// Per chain and position, `[B, 1, M]`: 1 where given, 0 where generated (a receding
+    /// horizon's past states and its goal). Every chain must leave a position to generate.
+    Mask(&'a Tensor),
 }
 
-impl Held {
-    /// The first generated position and how many there are, of chains of `m` positions.
-    fn free(self, m: usize) -> (usize, usize) {
+impl Held<'_> {
+    /// The first generated position and how many there are, of chains of `m` positions, when
+    /// the same for every chain (not for a mask).
+    fn free(self, m: usize) -> Option<(usize, usize)> {
         match self {
-            Held::Ends => (1, m.saturating_sub(2)),
-            Held::Nothing => (0, m),
+            Held::Ends => Some((1, m.saturating_sub(2))),
+            Held::Nothing => Some((0, m)),
+            Held::Mask(_) => None,
         }
     }
+}
+
+/// A mask for [`Held::Mask`]: chains of `m` positions, chain b holding its first `given[b]`
+/// and its last.
+pub fn prefix_mask(given: &[usize], m: usize, device: &Device) -> Result<Tensor> {
+    let values: Vec<f32> = given
+        .iter()
+        .flat_map(|&g| (0..m).map(move |j| f32::from(u8::from(j < g || j + 1 == m))))
+        .collect();
+    Ok(Tensor::from_vec(values, (given.len(), 1, m), device)?)
 }
 
 /// `x` with its first and last positions replaced by those of `ends` (both `[B, D, M]`).
@@ -132,6 +148,10 @@ fn hold(x: Tensor, known: &Tensor, held: Held) -> Result<Tensor> {
     match held {
         Held::Ends => inpaint(&x, known),
         Held::Nothing => Ok(x),
+        Held::Mask(mask) => {
+            let kept = x.broadcast_mul(&(1.0 - mask)?)?;
+            Ok((kept + known.broadcast_mul(mask)?)?)
+        }
     }
 }
 
@@ -170,9 +190,26 @@ pub fn denoising_loss(
     weighting: LossWeighting,
     rng: &mut ChaCha8Rng,
 ) -> Result<Tensor> {
-    let (_, _, m) = x0.dims3()?;
-    let (first, free) = held.free(m);
-    if free == 0 {
+    let (b, d, m) = x0.dims3()?;
+    let free = match held {
+        Held::Mask(mask) => {
+            if mask.dims() != [b, 1, m] {
+                return Err(DiffusionError::Shape(format!(
+                    "a mask for [{b}, {d}, {m}] chains must be [{b}, 1, {m}], got {:?}",
+                    mask.dims()
+                )));
+            }
+            let free = (1.0 - mask)?.sum((1, 2))?.to_vec1::<f32>()?;
+            if free.iter().any(|&f| f < 1.0) {
+                return Err(DiffusionError::Shape(
+                    "a mask holds every state of a chain: nothing to learn".into(),
+                ));
+            }
+            None
+        }
+        _ => held.free(m),
+    };
+    if let Some((_, 0)) = free {
         return Err(DiffusionError::Shape(format!(
             "a chain of {m} states holding {held:?} has no state to learn"
         )));
@@ -189,16 +226,32 @@ pub fn denoising_loss(
         Prediction::Epsilon => noise,
         Prediction::Sample => x0.clone(),
     };
-    let squared = (predicted - target)?.narrow(2, first, free)?.sqr()?;
+    let squared = (predicted - target)?.sqr()?;
+    // Each chain's mean over its generated positions.
+    let per_chain = match (free, held) {
+        (Some((first, free)), _) => {
+            let generated = squared.narrow(2, first, free)?;
+            if weighting == LossWeighting::Uniform {
+                return Ok(generated.mean_all()?);
+            }
+            generated.mean((1, 2))?
+        }
+        (None, Held::Mask(mask)) => {
+            let generated = (1.0 - mask)?;
+            let count = (generated.sum((1, 2))? * d as f64)?;
+            (squared.broadcast_mul(&generated)?.sum((1, 2))? / count)?
+        }
+        (None, _) => unreachable!("only a mask differs by chain"),
+    };
     if weighting == LossWeighting::Uniform {
-        return Ok(squared.mean_all()?);
+        return Ok(per_chain.mean_all()?);
     }
     let weights: Vec<f32> = k
         .iter()
         .map(|&k| weighting.weight(schedule, k, prediction) as f32)
         .collect();
     let weights = Tensor::from_vec(weights, k.len(), x0.device())?;
-    Ok((squared.mean((1, 2))? * weights)?.mean_all()?)
+    Ok((per_chain * weights)?.mean_all()?)
 }
 
 /// Which reverse process to run.

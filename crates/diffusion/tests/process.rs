@@ -6,7 +6,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use subdiff_diffusion::{
     Conditioned, Denoiser, Held, LossWeighting, LrSchedule, NoiseSchedule, Prediction, Sampler,
-    ScheduleConfig, TemporalUnet, UnetConfig, denoising_loss, sample,
+    ScheduleConfig, TemporalUnet, UnetConfig, denoising_loss, prefix_mask, sample,
 };
 use subdiff_nn::{AdamW, AdamWConfig, Params};
 
@@ -284,6 +284,32 @@ fn held_positions_are_kept_out_of_the_loss_and_nothing_held_generates_every_posi
     // with nothing held.
     assert_eq!(loss(Held::Ends), 0.0);
     assert!((loss(Held::Nothing) - 0.25).abs() < 1e-6);
+    // A mask per chain: the first chain holds its last position alone (a third of its three
+    // generated positions off by one), the second its first two and its last (none off).
+    let mask = prefix_mask(&[0, 2], 4, &device).unwrap();
+    assert_eq!(
+        mask.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+        [0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 1.0]
+    );
+    assert!((loss(Held::Mask(&mask)) - 1.0 / 6.0).abs() < 1e-6);
+    let everything = Tensor::ones((2, 1, 4), candle_core::DType::F32, &device).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let refused = denoising_loss(
+        &net,
+        &schedule,
+        &x0,
+        Held::Mask(&everything),
+        &[3, 7],
+        Prediction::Sample,
+        LossWeighting::Uniform,
+        &mut rng,
+    );
+    assert!(
+        refused
+            .unwrap_err()
+            .to_string()
+            .contains("nothing to learn")
+    );
     // Sampling: the ends are the known ones only where held.
     let known = Tensor::zeros((2, 3, 4), candle_core::DType::F32, &device).unwrap();
     let ends = |held| {
@@ -307,6 +333,31 @@ fn held_positions_are_kept_out_of_the_loss_and_nothing_held_generates_every_posi
             .unwrap()
     };
     assert!(ends(Held::Ends).iter().all(|&v| v == 0.0));
+    // With the mask, the held positions are the known ones, chain by chain.
+    let out = sample(
+        &net,
+        &schedule,
+        &known,
+        Held::Mask(&mask),
+        Sampler::Ddim(4),
+        Prediction::Sample,
+        100.0,
+        3,
+        &mut |_, _| {},
+    )
+    .unwrap()
+    .to_vec3::<f32>()
+    .unwrap();
+    for d in 0..3 {
+        assert_eq!(
+            (out[0][d][3], out[1][d][0], out[1][d][1], out[1][d][3]),
+            (0.0, 0.0, 0.0, 0.0)
+        );
+        assert!(
+            (out[0][d][0] - (4.0 * d as f32 + 1.0)).abs() < 1e-3,
+            "{out:?}"
+        );
+    }
     // Deterministic DDIM from x̂₀ = the fixed chain: its last position, 3, 7, 11, ….
     let generated = ends(Held::Nothing);
     let want = x0
