@@ -25,6 +25,7 @@ fn sampling(c: &mut Criterion) {
                 positions: &even_positions(9),
                 length: 17,
                 scene: None,
+                history: &[],
             };
             model.sample_level(&query, 1, Sampler::Ddim(10), 1).unwrap()
         })

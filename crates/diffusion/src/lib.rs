@@ -56,7 +56,7 @@
 //! let coarse = vec![start.to_vec(), vec![0.5, 0.3, 0.0], goal.to_vec()];
 //! let query = LevelQuery {
 //!     o_cur: &start, o_goal: &goal, previous: &coarse,
-//!     positions: &[0.0, 0.5, 1.0], length: 5, scene: None,
+//!     positions: &[0.0, 0.5, 1.0], length: 5, scene: None, history: &[],
 //! };
 //! let chains = model.sample_level(&query, 2, Sampler::Ddim(10), 7)?;
 //! assert_eq!((chains.len(), chains[0].len(), chains[0][0].len()), (2, 5, 3));

@@ -19,7 +19,7 @@ use subdiff_sdf::Scene;
 
 use crate::error::{DiffusionError, Result};
 use crate::interpolation::{even_positions, interpolation_matrix};
-use crate::process::{Conditioned, Denoiser, Held, Prediction, Sampler, sample};
+use crate::process::{Conditioned, Denoiser, Held, Prediction, Sampler, prefix_mask, sample};
 use crate::scene::{SceneConfig, SceneContext, SceneEncoders, SceneVolume};
 use crate::schedule::{NoiseSchedule, ScheduleConfig};
 use crate::train::{KIND, TrainConfig};
@@ -42,6 +42,10 @@ pub struct DiffuserConfig {
     pub encoder_hidden: usize,
     /// Condition on the previous level (off: the "w/o coarse-to-fine" ablation).
     pub coarse_to_fine: bool,
+    /// Learn chains whose first states are given (the "fixed number of subgoals + receding
+    /// horizon" ablation): each training chain holds its first h states, h uniform in
+    /// 1 ..= M − 2, and its last; in sampling, [`LevelQuery::history`] fills those before o_cur.
+    pub history: bool,
     /// Standard deviation of the noise added to the previous level in training, in normalised
     /// units (to mimic prediction errors at test time).
     pub condition_noise: f64,
@@ -76,6 +80,7 @@ impl Default for DiffuserConfig {
             hierarchy: vec![2, 3, 5, 7, 9, 17],
             encoder_hidden: 64,
             coarse_to_fine: true,
+            history: false,
             condition_noise: 0.1,
             clip_denoised: 4.0,
             normalization: Normalization::Standard,
@@ -360,8 +365,9 @@ impl SubgoalDiffuser {
         }
     }
 
-    /// Samples chains of one level for `query`: `samples` chains, `[samples, M, D]` in metres,
-    /// each from `query.o_cur` to `query.o_goal` exactly.
+    /// Samples chains of one level for `query`: `samples` chains, `[samples, M − h, D]` in
+    /// metres (h the query's history states, given before o_cur and not returned), each from
+    /// `query.o_cur` to `query.o_goal` exactly.
     pub fn sample_level(
         &self,
         query: &LevelQuery,
@@ -370,7 +376,18 @@ impl SubgoalDiffuser {
         seed: u64,
     ) -> Result<Vec<Vec<Vec<f32>>>> {
         let d = self.config.unet.state_dim;
-        let length = query.length;
+        let (length, given) = (query.length, query.history.len());
+        if !query.history.is_empty() && !self.config.history {
+            return Err(DiffusionError::Shape(
+                "the model was not trained with a history: the query's must be empty".into(),
+            ));
+        }
+        if given + 2 >= length {
+            return Err(DiffusionError::Shape(format!(
+                "a chain of {length} states cannot hold {given} history states, o_cur, a \
+                 state to generate and o_G"
+            )));
+        }
         if length < 2 || query.previous.len() < 2 || samples == 0 {
             return Err(DiffusionError::Shape(format!(
                 "a level needs M >= 2, a previous level of >= 2 states and samples >= 1: got M = {length}, {} states, {samples} samples",
@@ -381,6 +398,7 @@ impl SubgoalDiffuser {
             [query.o_cur, query.o_goal]
                 .into_iter()
                 .chain(query.previous.iter().map(Vec::as_slice))
+                .chain(query.history.iter().map(Vec::as_slice))
         };
         if let Some(bad) = states().find(|s| s.len() != d) {
             return Err(DiffusionError::Shape(format!(
@@ -400,8 +418,17 @@ impl SubgoalDiffuser {
                 .repeat((samples, 1, 1))?)
         };
         let mut ends_states: Vec<&[f32]> = vec![query.o_cur; length];
+        for (slot, state) in ends_states.iter_mut().zip(query.history) {
+            *slot = state;
+        }
         ends_states[length - 1] = query.o_goal;
         let ends = to_chain(ends_states)?;
+        let mask = prefix_mask(&vec![given + 1; samples], length, device)?;
+        let held = if given == 0 {
+            Held::Ends
+        } else {
+            Held::Mask(&mask)
+        };
         let previous = to_chain(query.previous.iter().map(Vec::as_slice).collect())?;
         let local = self.local_conditioning(&previous, query.positions, length)?;
         let scene = self.query_scene(query, samples)?;
@@ -410,7 +437,7 @@ impl SubgoalDiffuser {
             &self.denoiser(&global, &local),
             &self.schedule,
             &ends,
-            Held::Ends,
+            held,
             sampler,
             self.config.prediction,
             self.config.clip_denoised,
@@ -421,10 +448,12 @@ impl SubgoalDiffuser {
             .normalizer
             .denormalize(&chains.transpose(1, 2)?.contiguous()?)?;
         let mut chains = metres.to_vec3::<f32>()?;
-        // The ends are the given states exactly, not their round trip through the normaliser.
+        // From o_cur on; the ends are the given states exactly, not their round trip through
+        // the normaliser.
         for chain in &mut chains {
+            chain.drain(..given);
             chain[0] = query.o_cur.to_vec();
-            chain[length - 1] = query.o_goal.to_vec();
+            *chain.last_mut().expect("o_G") = query.o_goal.to_vec();
         }
         Ok(chains)
     }
@@ -442,8 +471,11 @@ pub struct LevelQuery<'a> {
     /// Their positions in [0, 1] (evenly spaced in training; moved by reachability at
     /// inference).
     pub positions: &'a [f64],
-    /// M, the states of the chain sampled.
+    /// M, the states of the chain sampled, the history's included.
     pub length: usize,
+    /// States given before o_cur, oldest first (empty but for a model trained with
+    /// [`DiffuserConfig::history`]): the chain's first slots.
+    pub history: &'a [Vec<f32>],
     /// The scene, required when the model is conditioned on it (ignored otherwise).
     pub scene: Option<&'a SceneContext>,
 }

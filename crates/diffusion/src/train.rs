@@ -17,7 +17,7 @@ use crate::data::{LevelBatch, level_batch};
 use crate::error::{DiffusionError, Result};
 use crate::interpolation::even_positions;
 use crate::model::{DiffuserConfig, Normalization, SubgoalDiffuser, saved_config};
-use crate::process::{Held, LossWeighting, denoising_loss};
+use crate::process::{Held, LossWeighting, denoising_loss, prefix_mask};
 use crate::scene::SceneVolume;
 
 /// The checkpoint kind.
@@ -250,11 +250,22 @@ impl<'a> DiffusionTrainer<'a> {
         let k: Vec<usize> = (0..self.config.batch_size)
             .map(|_| rng.random_range(1..=k_max))
             .collect();
+        // With a history, each chain's first h states are given too, h in 1..=M − 2.
+        let m = batch.target.dim(2)?;
+        let mask = if self.config.model.history {
+            let given: Vec<usize> = (0..self.config.batch_size)
+                .map(|_| rng.random_range(1..=m - 2))
+                .collect();
+            Some(prefix_mask(&given, m, batch.target.device())?)
+        } else {
+            None
+        };
+        let held = mask.as_ref().map_or(Held::Ends, Held::Mask);
         let loss = denoising_loss(
             &self.model.denoiser(&global, &local),
             self.model.schedule(),
             &batch.target,
-            Held::Ends,
+            held,
             &k,
             self.config.model.prediction,
             self.config.loss_weighting,

@@ -101,6 +101,7 @@ fn sample(
         positions: &[0.0, 1.0],
         length: 3,
         scene: context.as_ref(),
+        history: &[],
     };
     model.sample_level(&query, samples, Sampler::Ddim(10), 3)
 }

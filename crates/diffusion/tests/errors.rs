@@ -216,6 +216,7 @@ fn malformed_queries_are_refused() {
         positions: &[0.0, 0.5, 1.0],
         length: 1,
         scene: None,
+        history: &[],
     };
     assert!(model.sample_level(&bad, 2, Sampler::Ddpm, 3).is_err());
     let wrong_state = [vec![0.0f32; 4], vec![0.0; 3]];

@@ -66,14 +66,14 @@ fn support_distance(p: &[f32]) -> f32 {
 
 /// Trains for `steps` steps, checks that the loss fell, and returns the EMA model.
 fn trained(coarse_to_fine: bool, steps: usize) -> SubgoalDiffuser {
+    trained_from(config(coarse_to_fine), steps)
+}
+
+fn trained_from(config: TrainConfig, steps: usize) -> SubgoalDiffuser {
+    let coarse_to_fine = config.model.coarse_to_fine;
     let dataset = toy_dataset();
-    let mut trainer = DiffusionTrainer::new(
-        &config(coarse_to_fine),
-        &dataset,
-        (0..64).collect(),
-        &Device::Cpu,
-    )
-    .unwrap();
+    let mut trainer =
+        DiffusionTrainer::new(&config, &dataset, (0..64).collect(), &Device::Cpu).unwrap();
     let mean_loss = |trainer: &mut DiffusionTrainer| -> f32 {
         (0..20).map(|_| trainer.step().unwrap()).sum::<f32>() / 20.0
     };
@@ -102,6 +102,7 @@ fn refine(model: &SubgoalDiffuser, side: f32, sampler: Sampler) -> Vec<Vec<Vec<f
         positions: &[0.0, 0.5, 1.0],
         length: 5,
         scene: None,
+        history: &[],
     };
     let chains = model.sample_level(&query, SAMPLES, sampler, 11).unwrap();
     assert!(chains.iter().flatten().flatten().all(|v| v.is_finite()));
@@ -164,6 +165,7 @@ fn the_previous_level_decides_the_way_round_and_samples_stay_on_the_data() {
                 positions: &even_positions(previous.len()),
                 length,
                 scene: None,
+                history: &[],
             };
             let seed = seed * 10 + l as u64;
             levels.push(
@@ -204,6 +206,62 @@ fn without_coarse_to_fine_the_split_follows_the_data() {
     let near = near_support(&refine(&model, 1.0, Sampler::Ddpm));
     eprintln!("DDPM, no coarse-to-fine: {near:.2} near the data");
     assert!(near >= 0.9, "DDPM: {near:.2} of the points near the data");
+}
+
+#[test]
+fn with_a_history_the_given_states_decide_the_way_round() {
+    // Without the coarse level, only the states given before o_cur tell the way round.
+    let mut config = config(false);
+    config.model.history = true;
+    let model = trained_from(config, 5000);
+    let (start, goal) = ([-1.0f32, 0.0, 0.0], [1.0f32, 0.0, 0.0]);
+    let coarse = vec![start.to_vec(), vec![0.0, 0.0, 0.0], goal.to_vec()];
+    for side in [1.0f32, -1.0] {
+        // The arcs' second slot of five: x = −0.5, y = side · h · 0.75 at h = 0.75.
+        let o_cur = [-0.5f32, side * 0.5625, 0.0];
+        let history = vec![start.to_vec()];
+        let query = LevelQuery {
+            o_cur: &o_cur,
+            o_goal: &goal,
+            previous: &coarse,
+            positions: &[0.0, 0.5, 1.0],
+            length: 5,
+            scene: None,
+            history: &history,
+        };
+        let chains = model
+            .sample_level(&query, SAMPLES, Sampler::Ddim(10), 5)
+            .unwrap();
+        assert!(
+            chains
+                .iter()
+                .all(|c| c.len() == 4 && c[0] == o_cur.to_vec())
+        );
+        let same_side = chains
+            .iter()
+            .filter(|c| c[1..3].iter().map(|s| s[1]).sum::<f32>() * side > 0.0)
+            .count();
+        eprintln!("history on side {side}: {same_side} of {SAMPLES} keep it");
+        assert!(same_side >= 90, "{same_side} of {SAMPLES} keep the side");
+    }
+    // A history longer than the chain can hold is one clear error.
+    let long = vec![start.to_vec(); 3];
+    let query = LevelQuery {
+        o_cur: &start,
+        o_goal: &goal,
+        previous: &coarse,
+        positions: &[0.0, 0.5, 1.0],
+        length: 5,
+        scene: None,
+        history: &long,
+    };
+    let err = model
+        .sample_level(&query, 1, Sampler::Ddim(10), 0)
+        .unwrap_err();
+    assert!(
+        err.to_string().contains("cannot hold 3 history states"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -198,6 +198,7 @@ impl SubgoalGenerator {
                 positions: &positions,
                 length,
                 scene,
+                history: &[],
             };
             // A stream of its own per level (a golden-ratio stride keeps them apart).
             let level_seed = seed ^ (level as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
