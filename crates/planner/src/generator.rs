@@ -47,6 +47,12 @@ pub struct GeneratorConfig {
     pub selection: Selection,
     /// DDIM steps per level; 0 for ancestral DDPM over the schedule's every step.
     pub ddim_steps: usize,
+    /// The "fixed number of subgoals + receding horizon" ablation instead of the level loop:
+    /// one chain of the finest level's slots spread over the episode, the past ones given
+    /// ([`RecedingHorizon`]; its diffuser is trained with a history).
+    ///
+    /// [`RecedingHorizon`]: crate::RecedingHorizon
+    pub receding_horizon: bool,
 }
 
 impl Default for GeneratorConfig {
@@ -57,6 +63,7 @@ impl Default for GeneratorConfig {
             chains: 1,
             selection: Selection::ShortestSegment,
             ddim_steps: 10,
+            receding_horizon: false,
         }
     }
 }

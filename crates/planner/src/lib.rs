@@ -7,7 +7,8 @@
 //!   estimate;
 //! - [`ChainTracker`]: MPPI over the remaining chain, rollouts in MuJoCo
 //!   ([`GoalSetRollouts`]); [`MppiPlanner`] is it with the goal alone;
-//! - [`SubgoalPlanner`]: a [`SubgoalSource`] (the generator, or the [`Oracle`]) regenerating
+//! - [`SubgoalPlanner`]: a [`SubgoalSource`] (the generator, the [`Oracle`], or the
+//!   [`RecedingHorizon`] of an ablation) regenerating
 //!   the chain on a schedule, the tracker following it: a [`subdiff_tasks::Planner`];
 //! - the learned baselines in closed loop, their actions straight to the simulator:
 //!   [`PolicyPlanner`] (Diffusion Policy) and [`DecisionPlanner`] (Decision Diffuser);
@@ -53,6 +54,7 @@ mod mppi_planner;
 mod policy_planner;
 mod quality;
 mod reach;
+mod receding;
 mod redistribution;
 mod resolution;
 mod rollout_cost;
@@ -72,6 +74,7 @@ pub use quality::{
     ChainScores, QualityRow, ShapeReference, Truncation, chain_quality, truncations,
 };
 pub use reach::{Reachability, largest, segment_distances};
+pub use receding::RecedingHorizon;
 pub use redistribution::redistributed_positions;
 pub use resolution::Resolution;
 pub use rollout_cost::GoalSetRollouts;

@@ -20,6 +20,7 @@ use crate::generator::SubgoalGenerator;
 use crate::level_sampler::{DiffuserSampler, LevelSampler, StraightLine};
 use crate::mppi_planner::MppiPlanner;
 use crate::policy_planner::PolicyPlanner;
+use crate::receding::RecedingHorizon;
 use crate::source::{GeneratorSource, Oracle, SubgoalSource};
 use crate::subgoal_planner::SubgoalPlanner;
 use crate::tracker::ChainTracker;
@@ -112,6 +113,14 @@ impl Method {
         )?;
         let source: Box<dyn SubgoalSource> = match self {
             Method::Oracle => Box::new(Oracle::new(config.oracle_subgoals)),
+            Method::SubgoalDiffuser if config.generator.receding_horizon => {
+                let reach = models.reachability(state_dim)?;
+                Box::new(RecedingHorizon::new(
+                    models.diffuser(state_dim)?,
+                    reach,
+                    config.generator.sampler(),
+                )?)
+            }
             _ => {
                 let reach = models.reachability(state_dim)?;
                 let diffuser = models.diffuser(state_dim);

@@ -16,6 +16,12 @@ pub trait SubgoalSource {
     /// Prepares an episode.
     fn reset(&mut self, episode: &Episode) -> Result<()>;
 
+    /// Sees the state observed at control step `step` (every step, before any
+    /// [`generate`](Self::generate) of that step); most sources need only the latest.
+    fn observe(&mut self, observed: &[f64], step: usize) {
+        let _ = (observed, step);
+    }
+
     /// A chain from `observed` (K × 3 values) to the episode's goal: o_cur excluded, the goal
     /// last; `seed` seeds any sampling.
     fn generate(&mut self, observed: &[f64], seed: u64) -> Result<Generation>;
@@ -156,6 +162,6 @@ impl SubgoalSource for Oracle {
     }
 }
 
-fn to_f32(state: &[f64]) -> Vec<f32> {
+pub(crate) fn to_f32(state: &[f64]) -> Vec<f32> {
     state.iter().map(|&v| v as f32).collect()
 }

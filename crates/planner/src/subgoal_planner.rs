@@ -59,6 +59,7 @@ impl Planner for SubgoalPlanner {
     ) -> Result<PlanStep, PlannerError> {
         let began = Instant::now();
         let observed = observation.stacked_keypoints();
+        self.source.observe(&observed, step);
         let generation = if step.is_multiple_of(self.regenerate_every) {
             // Each regeneration draws a stream of its own (a golden-ratio stride apart).
             let seed = self.seed ^ (step as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);

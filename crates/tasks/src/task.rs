@@ -87,6 +87,9 @@ pub struct Episode {
     pub goal: Vec<f64>,
     /// The scene's solids, for the collision term.
     pub scene: Scene,
+    /// The task's episode limit, control steps (what a planner that spreads its chain over the
+    /// episode's time reads).
+    pub limit: usize,
     /// The object states (K × 3 values) the pair's goal script passes through, one per
     /// control step from the start to the goal; empty when not known. Only the oracle rows
     /// read it.
@@ -248,6 +251,7 @@ pub trait Task: Send + Sync {
             start,
             goal: pair.goal.clone(),
             scene,
+            limit: self.episode_limit(),
             goal_path,
         })
     }

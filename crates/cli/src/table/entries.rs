@@ -25,7 +25,7 @@ pub struct Entry {
 }
 
 /// Every row, in the table's order.
-pub const ENTRIES: [Entry; 9] = [
+pub const ENTRIES: [Entry; 10] = [
     Entry {
         name: "subgoal-diffuser",
         label: "Ours (Subgoal Diffuser)",
@@ -57,6 +57,14 @@ pub const ENTRIES: [Entry; 9] = [
         overlay: None,
         models: None,
         paper: Some(["6.3 ± 5.4", "3.1 ± 4.0"]),
+    },
+    Entry {
+        name: "receding-horizon",
+        label: "Ours w/ fixed # subgoals + receding horizon",
+        method: Method::SubgoalDiffuser,
+        overlay: Some("ablations/receding-horizon.toml"),
+        models: Some("ablations/receding-horizon"),
+        paper: Some(["3.4 ± 1.8", "3.1 ± 4.0"]),
     },
     Entry {
         name: "fixed-horizon",
@@ -176,6 +184,11 @@ mod tests {
         let mut same = ablation.clone();
         same.generator.redistribution = true;
         assert_eq!(same, ours);
+        let receding = Entry::by_name("receding-horizon")
+            .unwrap()
+            .config(&base)
+            .unwrap();
+        assert!(receding.generator.receding_horizon && !ours.generator.receding_horizon);
         let fixed = Entry::by_name("fixed-horizon")
             .unwrap()
             .config(&base)

@@ -25,8 +25,8 @@ use rows::{Row, Unit};
 #[derive(clap::Args)]
 pub struct TableArgs {
     /// The table's rows (comma-separated): subgoal-diffuser (Ours), diffusion-policy,
-    /// decision-diffuser, mppi, the ablations fixed-horizon, no-coarse-to-fine and
-    /// no-redistribution, and the control rows straight-line and oracle (default: Table 1's rows
+    /// decision-diffuser, mppi, the ablations receding-horizon, fixed-horizon,
+    /// no-coarse-to-fine and no-redistribution, and the control rows straight-line and oracle (default: Table 1's rows
     /// whose models are shipped for the task).
     #[arg(long, value_delimiter = ',', value_parser = entries::parse)]
     methods: Vec<&'static Entry>,

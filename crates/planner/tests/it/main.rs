@@ -3,6 +3,7 @@
 mod closed_loop;
 mod generator;
 mod mppi_planner;
+mod receding;
 
 use subdiff_planner::Reachability;
 

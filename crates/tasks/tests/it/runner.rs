@@ -121,6 +121,7 @@ fn a_failing_planner_is_an_error_naming_it_and_the_step() {
         start,
         goal: vec![0.0; 30],
         scene,
+        limit: 200,
         goal_path: Vec::new(),
     };
     let err = run_episode(&task, &mut Broken, &episode, Some(10)).unwrap_err();
