@@ -334,8 +334,8 @@ impl SubgoalDiffuser {
         })
     }
 
-    /// The scene feature `[samples, S]` of a query, from its context and o_cur; none when the
-    /// model has no encoders (a given context is then unused).
+    /// The scene feature `[samples, S]` of a query, from its context and the chain's first
+    /// state; none when the model has no encoders (a given context is then unused).
     fn query_scene(&self, query: &LevelQuery, samples: usize) -> Result<Option<Tensor>> {
         if !self.config.scene.is_enabled() {
             return Ok(None);
@@ -348,9 +348,9 @@ impl SubgoalDiffuser {
             )
         })?;
         let device = self.unet.params().device();
-        let local = self
-            .scene
-            .local(&[&context.scene], &[query.o_cur], device)?;
+        // At the chain's first state, as in training: o_cur, or the history's first.
+        let first = query.history.first().map_or(query.o_cur, Vec::as_slice);
+        let local = self.scene.local(&[&context.scene], &[first], device)?;
         let feature = SceneEncoders::join(context.global.clone(), local)?;
         feature.map(|f| Ok(f.repeat((samples, 1))?)).transpose()
     }
