@@ -6,7 +6,7 @@ mod common;
 
 use candle_core::Device;
 use common::pushes;
-use subdiff_baselines::{DecisionDiffuser, DecisionTrainConfig, DecisionTrainer};
+use subdiff_baselines::{DecisionDiffuser, DecisionTrainConfig, DecisionTrainer, window_batch};
 
 fn small() -> DecisionTrainConfig {
     let mut config = DecisionTrainConfig::default();
@@ -68,6 +68,31 @@ fn plans_pace_the_way_between_the_ends_and_the_inverse_dynamics_learns_the_push(
     assert!(
         error < 1.0 && right >= 18,
         "trained: {error} cm, {right} of 20"
+    );
+}
+
+#[test]
+fn windows_start_anywhere_and_rest_at_the_trajectory_end() {
+    use rand::SeedableRng;
+    let dataset = pushes();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let batch = window_batch(&dataset, &[0], 200, 16, &mut rng, &Device::Cpu).unwrap();
+    // Trajectory 0 goes from x = −0.2 at 1 cm a step to its end at step 30, x = 0.1.
+    let windows = batch.states.to_vec3::<f32>().unwrap();
+    let (mut padded, mut latest) = (0, 0.0f32);
+    for w in &windows {
+        let x: Vec<f32> = w.iter().map(|s| s[0]).collect();
+        latest = latest.max(x[0]);
+        for pair in x.windows(2) {
+            let step = pair[1] - pair[0];
+            assert!((step - 0.01).abs() < 1e-5 || (step == 0.0 && (pair[1] - 0.1).abs() < 1e-5));
+        }
+        padded += usize::from(x[15] == x[14]);
+    }
+    assert!(padded > 50, "{padded} of 200 windows reach past the end");
+    assert!(
+        (latest - 0.09).abs() < 1e-5,
+        "the latest start is step 29, x = {latest}"
     );
 }
 

@@ -1,7 +1,10 @@
 //! Training samples of the Decision Diffuser: windows of `horizon` consecutive states of a
-//! trajectory (its start uniform in 0 … T + 1 − H), whose first and last states are the ones
-//! the model is given, and, for the inverse dynamics, transitions (o_t, o_{t+1}, gripper_t,
-//! u_t) at a step uniform in 0 … T − 1 of a trajectory drawn on its own.
+//! trajectory, their start uniform in 0 … T − 1 and the states past the trajectory's end T its
+//! last one repeated (the end padding of Diffuser's and Decision Diffuser's loaders: without
+//! it, a plan as long as the trajectories could start only at their first states, and the
+//! model would never see o_cur elsewhere); the first and last states of a window are the ones
+//! the model is given. For the inverse dynamics, transitions (o_t, o_{t+1}, gripper_t, u_t) at
+//! a step uniform in 0 … T − 1 of a trajectory drawn on its own.
 
 use candle_core::{Device, Tensor};
 use rand::RngExt;
@@ -35,7 +38,7 @@ pub fn window_batch(
     device: &Device,
 ) -> Result<WindowBatch> {
     let t_max = dataset.horizon();
-    if ids.is_empty() || horizon > t_max + 1 || horizon < 2 {
+    if ids.is_empty() || t_max == 0 || horizon < 2 {
         return Err(BaselineError::Shape(format!(
             "{} trajectories of {} states cannot give windows of {horizon} states",
             ids.len(),
@@ -48,9 +51,9 @@ pub fn window_batch(
     let (mut gripper, mut actions) = (Vec::with_capacity(size * 3), Vec::with_capacity(size * 3));
     for _ in 0..size {
         let i = ids[rng.random_range(0..ids.len())];
-        let start = rng.random_range(0..=t_max + 1 - horizon);
+        let start = rng.random_range(0..t_max);
         for s in start..start + horizon {
-            states.extend_from_slice(dataset.state(i, s));
+            states.extend_from_slice(dataset.state(i, s.min(t_max)));
         }
         let i = ids[rng.random_range(0..ids.len())];
         let t = rng.random_range(0..t_max);

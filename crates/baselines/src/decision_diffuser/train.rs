@@ -69,13 +69,11 @@ impl Learned for DecisionDiffuser {
         DecisionDiffuser::set_normalizers(self, normalizers);
     }
 
-    fn check_dataset(config: &DecisionConfig, dataset: &Dataset) -> Result<()> {
-        if dataset.horizon() + 1 < config.horizon {
-            return Err(BaselineError::Config(format!(
-                "trajectories of {} states cannot hold windows of {}",
-                dataset.horizon() + 1,
-                config.horizon
-            )));
+    fn check_dataset(_config: &DecisionConfig, dataset: &Dataset) -> Result<()> {
+        if dataset.horizon() == 0 {
+            return Err(BaselineError::Config(
+                "trajectories of one state hold no transition".into(),
+            ));
         }
         Ok(())
     }
