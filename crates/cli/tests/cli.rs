@@ -805,6 +805,7 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
     for row in [
         "notebook/authored/subgoal-diffuser/seed0.csv",
         "rope/authored/diffusion-policy/seed0.csv",
+        "notebook/authored/diffusion-policy/seed0.csv",
     ] {
         assert!(quick.join(row).exists(), "{row}");
     }
