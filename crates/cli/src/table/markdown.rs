@@ -279,7 +279,8 @@ fn draw(
     shown: &BTreeMap<(&str, &'static str), Shown>,
 ) -> Result<()> {
     fonts::register();
-    let size = (40 + 340 * tasks.len() as u32, 400);
+    // Wide enough for the title with one task.
+    let size = ((40 + 340 * tasks.len() as u32).max(600), 400);
     // The encoder takes the format from the extension: keep `.png` last.
     let partial = path.with_extension("partial.png");
     {
