@@ -107,6 +107,9 @@ pub fn line(
     measures: Option<ObstacleMeasures>,
     kept: bool,
 ) -> String {
+    let diverged = record.diverged.as_ref().map_or(String::new(), |d| {
+        format!("; ended early: the simulation {d}")
+    });
     let checks = record.outcome.as_ref().map_or(String::new(), |outcome| {
         let failed: Vec<String> = outcome
             .checks
@@ -129,7 +132,7 @@ pub fn line(
         )
     });
     format!(
-        "{:>16} seed {seed}: min distance {:5.2} cm (final {:5.2} cm; {:.1} s generating, {:.1} s planning){checks}{against}{}",
+        "{:>16} seed {seed}: min distance {:5.2} cm (final {:5.2} cm; {:.1} s generating, {:.1} s planning){diverged}{checks}{against}{}",
         record.name,
         record.min_distance_cm(),
         record.distances_cm.last().unwrap_or(&f64::NAN),

@@ -184,6 +184,10 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         let successes = outcomes.iter().filter(|&&s| s).count();
         say!("task success: {successes} of {} episodes", outcomes.len());
     }
+    let diverged = records.iter().filter(|r| r.diverged.is_some()).count();
+    if diverged > 0 {
+        say!("the simulation diverged in {diverged} episodes (each ended there, a failure)");
+    }
     if let Some(summary) = report::ObstacleSummary::of(&measures) {
         say!("{summary}");
     }

@@ -3,13 +3,13 @@
 
 use std::time::Duration;
 
-use subdiff_dynamics::Simulator;
+use subdiff_dynamics::{DivergenceCause, DynamicsError, Simulator};
 use subdiff_sdf::{Scene, SignedDistance};
 
 use crate::error::{Result, TaskError};
 use crate::metric::distance_cm;
 use crate::planner::{Generation, Planner};
-use crate::task::{Episode, Outcome, Task};
+use crate::task::{Check, Episode, Outcome, Task};
 
 /// What a planner did at one control step.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -44,8 +44,12 @@ pub struct EpisodeRecord {
     /// Per control step, what the planner followed.
     #[serde(default)]
     pub steps: Vec<StepRecord>,
-    /// The task's success checks at the end, if it has any.
+    /// The task's success checks at the end, if it has any (a diverged episode fails them).
     pub outcome: Option<Outcome>,
+    /// How the simulation diverged, if a command drove it to: the episode ended there, its
+    /// distances and final keypoints those of the last stable state.
+    #[serde(default)]
+    pub diverged: Option<String>,
 }
 
 impl EpisodeRecord {
@@ -147,6 +151,7 @@ pub fn run_episode_with_progress(
         planning_time: Duration::ZERO,
         steps: Vec::new(),
         outcome: None,
+        diverged: None,
     };
     for step in 0..steps.unwrap_or(task.episode_limit()) {
         let plan = planner
@@ -158,7 +163,20 @@ pub fn run_episode_with_progress(
             generation: plan.generation,
             seconds: plan.elapsed.as_secs_f64(),
         });
-        sim.step(plan.command)?;
+        let stable = sim.state();
+        match sim.step(plan.command) {
+            Ok(_) => {}
+            // A finite command that the physics cannot follow is the planner's failure, not
+            // the run's: the episode ends in the last stable state, its checks failed.
+            Err(DynamicsError::Diverged(divergence))
+                if divergence.cause != DivergenceCause::NonFiniteControl =>
+            {
+                sim.restore(&stable)?;
+                record.diverged = Some(divergence.to_string());
+                break;
+            }
+            Err(err) => return Err(err.into()),
+        }
         observation = sim.observe();
         let distance = distance_cm(&observation.stacked_keypoints(), &episode.goal);
         record.distances_cm.push(distance);
@@ -167,5 +185,12 @@ pub fn run_episode_with_progress(
     }
     record.final_keypoints = observation.stacked_keypoints();
     record.outcome = task.outcome(&sim, &record.gripper, &episode.scene);
+    if let (Some(outcome), Some(divergence)) = (&mut record.outcome, &record.diverged) {
+        outcome.checks.push(Check {
+            name: format!("stable simulation, control steps run ({divergence})"),
+            value: (record.distances_cm.len() - 1) as f64,
+            passed: false,
+        });
+    }
     Ok(record)
 }

@@ -26,6 +26,8 @@ struct Cell {
     /// Per pair of the set, per seed: the score, if a current row holds it.
     scores: Vec<Vec<Option<f64>>>,
     successes: Vec<bool>,
+    /// Episodes of current rows that a diverged simulation ended early.
+    diverged: usize,
 }
 
 impl Cell {
@@ -81,6 +83,7 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
                     seeds: Vec::new(),
                     scores: vec![Vec::new(); pairs.pairs.len()],
                     successes: Vec::new(),
+                    diverged: 0,
                 });
                 by_set.len() - 1
             }
@@ -96,6 +99,7 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
             let row = stored.iter().find(|r| r.pair == pair.name && r.key == *key);
             cell.scores[p].push(row.map(|r| r.min_distance_cm));
             cell.successes.extend(row.and_then(|r| r.success));
+            cell.diverged += usize::from(row.is_some_and(|r| r.diverged));
         }
         stale += stored
             .iter()
@@ -162,6 +166,13 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
                         "- {task}, {}: task success in {passed} of {} episodes\n",
                         cell.entry.label,
                         cell.successes.len()
+                    );
+                }
+                if cell.diverged > 0 {
+                    text += &format!(
+                        "- {task}, {}: the simulation diverged in {} episodes, each ended there \
+                         and scored at its last stable state\n",
+                        cell.entry.label, cell.diverged
                     );
                 }
             }

@@ -338,6 +338,7 @@ fn run_unit(
             min_distance_cm: record.min_distance_cm(),
             final_distance_cm: *record.distances_cm.last().unwrap_or(&f64::NAN),
             success: record.outcome.as_ref().map(|o| o.success()),
+            diverged: record.diverged.is_some(),
             key,
         };
         stored.retain(|r| r.pair != row.pair);

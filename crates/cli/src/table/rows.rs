@@ -10,7 +10,11 @@ use super::entries::Entry;
 use crate::report::atomic_write;
 
 /// The header of every row file.
-const HEADER: &str = "pair,min_distance_cm,final_distance_cm,success,key";
+const HEADER: &str = "pair,min_distance_cm,final_distance_cm,success,diverged,key";
+
+/// The header of row files written before the `diverged` column (read as never diverged),
+/// so rows from older checkouts still merge.
+const HEADER_WITHOUT_DIVERGED: &str = "pair,min_distance_cm,final_distance_cm,success,key";
 
 /// One episode's row.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,6 +27,8 @@ pub struct Row {
     pub final_distance_cm: f64,
     /// The task's success checks, if it has any.
     pub success: Option<bool>,
+    /// Whether a command drove the simulation to diverge, ending the episode early.
+    pub diverged: bool,
     /// The key of all that decides the episode ([`crate::kept`]): a row whose key is not
     /// today's is stale.
     pub key: String,
@@ -116,24 +122,35 @@ pub fn read(path: &Path) -> Result<Vec<Row>> {
         Err(err) => return Err(err).with_context(|| format!("reading {}", path.display())),
     };
     let mut lines = text.lines();
-    if lines.next() != Some(HEADER) {
-        bail!(
+    let with_diverged = match lines.next() {
+        Some(HEADER) => true,
+        Some(HEADER_WITHOUT_DIVERGED) => false,
+        _ => bail!(
             "{}: not a row file (its header is not `{HEADER}`)",
             path.display()
-        );
-    }
+        ),
+    };
     lines
         .enumerate()
         .map(|(i, line)| {
-            parse(line).with_context(|| format!("{}, line {}: `{line}`", path.display(), i + 2))
+            parse(line, with_diverged)
+                .with_context(|| format!("{}, line {}: `{line}`", path.display(), i + 2))
         })
         .collect()
 }
 
-fn parse(line: &str) -> Result<Row> {
+fn parse(line: &str, with_diverged: bool) -> Result<Row> {
     let fields: Vec<&str> = line.split(',').collect();
-    let [pair, min, last, success, key] = fields[..] else {
-        bail!("{} fields, not 5", fields.len());
+    let (pair, min, last, success, diverged, key) = match (with_diverged, &fields[..]) {
+        (true, &[pair, min, last, success, diverged, key]) => {
+            (pair, min, last, success, diverged, key)
+        }
+        (false, &[pair, min, last, success, key]) => (pair, min, last, success, "false", key),
+        _ => bail!(
+            "{} fields, not {}",
+            fields.len(),
+            if with_diverged { 6 } else { 5 }
+        ),
     };
     let number = |text: &str| -> Result<f64> {
         let value: f64 = text
@@ -148,11 +165,17 @@ fn parse(line: &str) -> Result<Row> {
         "false" => Some(false),
         other => bail!("success `{other}` is not true, false or empty"),
     };
+    let diverged = match diverged {
+        "true" => true,
+        "false" => false,
+        other => bail!("diverged `{other}` is not true or false"),
+    };
     Ok(Row {
         pair: pair.to_string(),
         min_distance_cm: number(min)?,
         final_distance_cm: number(last)?,
         success,
+        diverged,
         key: key.to_string(),
     })
 }
@@ -172,8 +195,8 @@ pub fn write(path: &Path, rows: &[Row]) -> Result<()> {
         );
         let success = row.success.map_or(String::new(), |s| s.to_string());
         text += &format!(
-            "{},{},{},{success},{}\n",
-            row.pair, row.min_distance_cm, row.final_distance_cm, row.key
+            "{},{},{},{success},{},{}\n",
+            row.pair, row.min_distance_cm, row.final_distance_cm, row.diverged, row.key
         );
     }
     atomic_write(path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
@@ -199,6 +222,7 @@ mod tests {
                 min_distance_cm: 0.1 + 0.2,
                 final_distance_cm: 1.0 / 3.0,
                 success: None,
+                diverged: false,
                 key: "ab12".into(),
             },
             Row {
@@ -206,6 +230,7 @@ mod tests {
                 min_distance_cm: 7.0,
                 final_distance_cm: 8.5,
                 success: Some(false),
+                diverged: true,
                 key: "cd34".into(),
             },
         ];
@@ -214,7 +239,17 @@ mod tests {
         assert_eq!(Unit::all(dir.path()).unwrap(), [unit]);
         assert!(read(&dir.path().join("missing.csv")).unwrap().is_empty());
 
-        std::fs::write(&path, format!("{HEADER}\ncircle,1.0,NaN,,ab\n")).unwrap();
+        // Rows written before the `diverged` column read as never diverged.
+        std::fs::write(
+            &path,
+            format!("{HEADER_WITHOUT_DIVERGED}\nhairpin,7,8.5,false,cd34\n"),
+        )
+        .unwrap();
+        let old = read(&path).unwrap();
+        assert_eq!(old.len(), 1);
+        assert!(!old[0].diverged && old[0].success == Some(false) && old[0].key == "cd34");
+
+        std::fs::write(&path, format!("{HEADER}\ncircle,1.0,NaN,,false,ab\n")).unwrap();
         let message = format!("{:#}", read(&path).unwrap_err());
         assert!(
             message.contains("seed2.csv, line 2") && message.contains("not finite"),

@@ -20,7 +20,7 @@ impl Planner for Replay {
     }
 
     fn reset(&mut self, episode: &Episode) -> Result<(), PlannerError> {
-        assert_eq!(episode.goal.len(), 30);
+        assert_eq!(episode.goal.len() % 3, 0);
         self.resets += 1;
         Ok(())
     }
@@ -168,6 +168,7 @@ fn obstacle_measures_count_against_the_obstacles_alone() {
             generation(vec![vec![1.09, 0.0, 0.1, 1.0, 0.0, 0.25]]),
         ],
         outcome: None,
+        diverged: None,
     };
     let measures = record.obstacle_measures(&cube).unwrap();
     assert!((measures.gripper_clearance + 0.03).abs() < 1e-12);
@@ -186,4 +187,106 @@ fn obstacle_measures_count_against_the_obstacles_alone() {
     let task = RopeTask::new().unwrap();
     let set = TestSet::read(task.test_set_path(), &task).unwrap();
     assert!(task.obstacles(&set.pairs[0]).unwrap().shapes().is_empty());
+}
+
+/// A slide joint on a stiff spring, welded to the gripper, integrated with a far too long
+/// explicit step: at rest it stays put; the first move of the gripper makes qacc explode.
+const UNSTABLE: &str = r#"<mujoco><option timestep="0.05" integrator="Euler"/><worldbody>
+    <body name="b"><joint type="slide" axis="1 0 0" stiffness="1e9"/>
+      <geom type="sphere" size="0.1" mass="0.001"/><site name="k0"/></body>
+    <body name="gripper" mocap="true"/></worldbody>
+    <equality><weld body1="gripper" body2="b"/></equality></mujoco>"#;
+
+/// A task over the unstable model, with one success check that always passes.
+struct Unstable(subdiff_dynamics::Model);
+
+impl Task for Unstable {
+    fn name(&self) -> &'static str {
+        "unstable"
+    }
+    fn model(&self) -> &subdiff_dynamics::Model {
+        &self.0
+    }
+    fn episode_limit(&self) -> usize {
+        20
+    }
+    fn max_obstacles(&self) -> usize {
+        0
+    }
+    fn rigid_pairs(&self) -> Vec<(usize, usize)> {
+        Vec::new()
+    }
+    fn surface(&self) -> subdiff_tasks::Surface {
+        subdiff_tasks::Surface {
+            segments: Vec::new(),
+            quads: Vec::new(),
+        }
+    }
+    fn workspace(&self) -> subdiff_tasks::Aabb {
+        subdiff_tasks::Aabb {
+            min: [-1.0; 3],
+            max: [1.0; 3],
+        }
+    }
+    fn start(&self, _: u64) -> subdiff_tasks::Result<subdiff_dynamics::Simulator> {
+        Ok(subdiff_dynamics::Simulator::new(&self.0)?)
+    }
+    fn outcome(
+        &self,
+        sim: &subdiff_dynamics::Simulator,
+        _: &[[f64; 3]],
+        _: &subdiff_sdf::Scene,
+    ) -> Option<subdiff_tasks::Outcome> {
+        let x = sim.observe().stacked_keypoints()[0];
+        Some(subdiff_tasks::Outcome {
+            checks: vec![subdiff_tasks::Check {
+                name: "keypoint finite".into(),
+                value: x,
+                passed: x.is_finite(),
+            }],
+        })
+    }
+    fn generate_pairs(&self) -> subdiff_tasks::Result<Vec<subdiff_tasks::TestPair>> {
+        Ok(Vec::new())
+    }
+}
+
+#[test]
+fn a_command_the_physics_cannot_follow_ends_the_episode_as_a_failure() {
+    let model = subdiff_dynamics::Model::from_xml_str(UNSTABLE, Default::default()).unwrap();
+    let task = Unstable(model);
+    let (start, scene) = task.reset(0).unwrap();
+    let episode = Episode {
+        name: "explode".into(),
+        seed: 0,
+        start,
+        goal: vec![0.5, 0.0, 0.0],
+        scene,
+        limit: 20,
+        goal_path: Vec::new(),
+    };
+    let mut planner = Replay {
+        controls: vec![[0.0; 3], [0.0; 3], [0.0; 3], [0.01, 0.0, 0.0]],
+        resets: 0,
+    };
+    let record = run_episode(&task, &mut planner, &episode, None).unwrap();
+    // Three stable steps, then the move that diverges: planned, not simulated.
+    assert_eq!(record.steps.len(), 4);
+    assert_eq!(record.distances_cm.len(), 4);
+    assert!(record.distances_cm.iter().all(|d| d.is_finite()));
+    assert!(record.final_keypoints.iter().all(|x| x.is_finite()));
+    let diverged = record.diverged.as_deref().expect("the episode diverged");
+    assert!(diverged.contains("BADQACC"), "{diverged}");
+    let outcome = record.outcome.as_ref().unwrap();
+    assert!(outcome.checks[0].passed, "the last stable state is checked");
+    assert!(!outcome.success());
+    assert_eq!(outcome.checks[1].value, 3.0);
+
+    // A NaN command stays the planner's error.
+    let mut planner = Replay {
+        controls: vec![[f64::NAN, 0.0, 0.0]],
+        resets: 0,
+    };
+    let err = run_episode(&task, &mut planner, &episode, None).unwrap_err();
+    assert!(err.to_string().contains("NaN"), "{err}");
 }
