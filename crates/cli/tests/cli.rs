@@ -794,8 +794,12 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
         "| MPPI |",
         "| Ours w/o subgoal redistribution |",
         "| Diffusion Policy |",
+        "| Decision Diffuser |",
+        "| Ours w/o coarse-to-fine |",
         "2.2 ± 0.9",
         "10 ± 6",
+        "7.6 ± 1.7",
+        "2.5 ± 0.7",
         "3.1 ± 4.0",
         "2.4 ± 3.4",
     ] {
@@ -806,6 +810,8 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
         "notebook/authored/subgoal-diffuser/seed0.csv",
         "rope/authored/diffusion-policy/seed0.csv",
         "notebook/authored/diffusion-policy/seed0.csv",
+        "rope/authored/decision-diffuser/seed0.csv",
+        "rope/authored/no-coarse-to-fine/seed0.csv",
     ] {
         assert!(quick.join(row).exists(), "{row}");
     }
