@@ -796,6 +796,7 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
         "| Diffusion Policy |",
         "| Decision Diffuser |",
         "| Ours w/o coarse-to-fine |",
+        "| Ours w/ fixed # subgoals + fixed horizon |",
         "2.2 ± 0.9",
         "10 ± 6",
         "7.6 ± 1.7",
@@ -812,6 +813,7 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
         "notebook/authored/diffusion-policy/seed0.csv",
         "rope/authored/decision-diffuser/seed0.csv",
         "rope/authored/no-coarse-to-fine/seed0.csv",
+        "rope/authored/fixed-horizon/seed0.csv",
     ] {
         assert!(quick.join(row).exists(), "{row}");
     }
