@@ -154,8 +154,10 @@ pub fn run_episode_with_progress(
         diverged: None,
     };
     for step in 0..steps.unwrap_or(task.episode_limit()) {
+        // The state planned from is also the one to fall back on if the step diverges.
+        let stable = sim.state();
         let plan = planner
-            .plan(&observation, &sim.state(), step)
+            .plan(&observation, &stable, step)
             .map_err(|e| planner_error(step, e))?;
         record.planning_time += plan.elapsed;
         record.steps.push(StepRecord {
@@ -163,7 +165,6 @@ pub fn run_episode_with_progress(
             generation: plan.generation,
             seconds: plan.elapsed.as_secs_f64(),
         });
-        let stable = sim.state();
         match sim.step(plan.command) {
             Ok(_) => {}
             // A finite command that the physics cannot follow is the planner's failure, not

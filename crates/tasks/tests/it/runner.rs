@@ -12,6 +12,8 @@ use subdiff_tasks::{
 struct Replay {
     controls: Vec<[f64; 3]>,
     resets: usize,
+    /// The goal's length at the last reset.
+    goal_len: usize,
 }
 
 impl Planner for Replay {
@@ -20,7 +22,7 @@ impl Planner for Replay {
     }
 
     fn reset(&mut self, episode: &Episode) -> Result<(), PlannerError> {
-        assert_eq!(episode.goal.len() % 3, 0);
+        self.goal_len = episode.goal.len();
         self.resets += 1;
         Ok(())
     }
@@ -57,6 +59,7 @@ fn the_runner_records_the_metric_at_every_step() {
     let mut planner = Replay {
         controls,
         resets: 0,
+        goal_len: 0,
     };
     let mut told = Vec::new();
     let record =
@@ -68,6 +71,7 @@ fn the_runner_records_the_metric_at_every_step() {
     let expected: Vec<(usize, f64)> = (1..=120).map(|s| (s, record.distances_cm[s])).collect();
     assert_eq!(told, expected);
     assert_eq!(planner.resets, 1);
+    assert_eq!(planner.goal_len, 30);
     assert_eq!(record.distances_cm.len(), 121);
     assert_eq!(record.gripper.len(), 121);
     assert!(record.distances_cm[0] > 40.0);
@@ -268,6 +272,7 @@ fn a_command_the_physics_cannot_follow_ends_the_episode_as_a_failure() {
     let mut planner = Replay {
         controls: vec![[0.0; 3], [0.0; 3], [0.0; 3], [0.01, 0.0, 0.0]],
         resets: 0,
+        goal_len: 0,
     };
     let record = run_episode(&task, &mut planner, &episode, None).unwrap();
     // Three stable steps, then the move that diverges: planned, not simulated.
@@ -286,6 +291,7 @@ fn a_command_the_physics_cannot_follow_ends_the_episode_as_a_failure() {
     let mut planner = Replay {
         controls: vec![[f64::NAN, 0.0, 0.0]],
         resets: 0,
+        goal_len: 0,
     };
     let err = run_episode(&task, &mut planner, &episode, None).unwrap_err();
     assert!(err.to_string().contains("NaN"), "{err}");
