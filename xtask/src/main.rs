@@ -4,6 +4,7 @@
 //! whose workspace configuration finds the library in `.mujoco/lib`.
 
 mod mujoco;
+mod python;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus};
@@ -15,7 +16,9 @@ cargo xtask <command> [args...]
 
 Commands of the workspace:
   setup             fetch MuJoCo 3.17.0 into .mujoco/lib (idempotent)
-  test [args]       setup, then `cargo test --workspace [args]`
+  test [args]       setup, then `cargo test --workspace [args]`; without args, then pytest
+  pytest [args]     the Python package's tests: `pip install ./python[test]` into
+                    target/python/venv, then `pytest python/tests [args]` there
   bench [args]      setup, then every criterion benchmark (`cargo bench --workspace [args]`),
                     then the Python peers (mujoco.rollout, PyTorch); prints the side-by-side
                     tables
@@ -86,7 +89,15 @@ fn run() -> Result<ExitStatus> {
         "setup" => mujoco::setup(&root).map(|()| ExitStatus::default()),
         "test" => {
             mujoco::setup(&root)?;
-            cargo(&root, &["test", "--workspace"], &rest)
+            let status = cargo(&root, &["test", "--workspace"], &rest)?;
+            if !status.success() || !rest.is_empty() {
+                return Ok(status);
+            }
+            python::test(&root, &[])
+        }
+        "pytest" => {
+            mujoco::setup(&root)?;
+            python::test(&root, &rest)
         }
         "bench" => {
             mujoco::setup(&root)?;

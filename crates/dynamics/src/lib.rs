@@ -43,3 +43,8 @@ pub use observation::Observation;
 pub use rollout::{RolloutPool, Rollouts};
 pub use simulator::Simulator;
 pub use state::{FULL_PHYSICS_SPEC, PhysicsState, STATE_SPEC};
+
+/// The version of the MuJoCo library linked at run time (`mj_versionString`, e.g. "3.17.0").
+pub fn mujoco_version() -> &'static str {
+    mujoco_rs::mujoco_version()
+}

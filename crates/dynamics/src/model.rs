@@ -110,6 +110,12 @@ impl Model {
         self.keypoint_sites.len()
     }
 
+    /// The length of a [`PhysicsState`](crate::PhysicsState)'s values (`mj_stateSize` of
+    /// [`STATE_SPEC`](crate::STATE_SPEC)).
+    pub fn state_size(&self) -> usize {
+        self.raw.state_size(crate::STATE_SPEC)
+    }
+
     /// How a control maps onto physics steps.
     pub fn control(&self) -> &ControlConfig {
         &self.control

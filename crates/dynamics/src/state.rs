@@ -10,6 +10,7 @@ use mujoco_rs::prelude::MjtState;
 
 use crate::control::Data;
 use crate::error::{DynamicsError, Result};
+use crate::model::Model;
 
 /// The state components a snapshot holds (`mjSTATE_INTEGRATION`).
 pub const STATE_SPEC: u32 = MjtState::mjSTATE_INTEGRATION as u32;
@@ -31,6 +32,30 @@ impl PhysicsState {
             values: data.state(STATE_SPEC),
             signature: data.model().signature(),
         }
+    }
+
+    /// A snapshot of `model` from raw values in `mj_getState` order for [`STATE_SPEC`] (what
+    /// `mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_INTEGRATION)` writes).
+    /// Fails if the length is not the model's state size or a value is NaN or infinite.
+    pub fn from_values(model: &Model, values: &[f64]) -> Result<Self> {
+        let expected = model.state_size();
+        if values.len() != expected {
+            return Err(DynamicsError::Shape {
+                name: "state (mjSTATE_INTEGRATION)",
+                expected,
+                got: values.len(),
+            });
+        }
+        if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+            return Err(DynamicsError::Restore(format!(
+                "value {index} is {}, not finite",
+                values[index]
+            )));
+        }
+        Ok(Self {
+            values: values.into(),
+            signature: model.raw().signature(),
+        })
     }
 
     /// Writes the snapshot into `data`, checking that it belongs to the same model.

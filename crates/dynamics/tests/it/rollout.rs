@@ -1,6 +1,6 @@
 //! RolloutPool: batched equals sequential, thread-count independence, shapes.
 
-use subdiff_dynamics::{DynamicsError, RolloutPool, Rollouts, Simulator};
+use subdiff_dynamics::{DynamicsError, PhysicsState, RolloutPool, Rollouts, Simulator};
 
 use crate::common::{batch_controls, moving_chain};
 
@@ -98,4 +98,31 @@ fn controls_of_the_wrong_length_are_an_error() {
         pool.rollout(&sim.state(), &[0.0; 18], &mut wrong_k)
             .is_err()
     );
+}
+
+#[test]
+fn a_state_rebuilt_from_its_values_rolls_out_the_same() {
+    let sim = moving_chain(12);
+    let rebuilt = PhysicsState::from_values(sim.model(), sim.state().as_slice()).unwrap();
+    assert_eq!(rebuilt, sim.state());
+    let controls = batch_controls(SAMPLES, HORIZON);
+    let pool = RolloutPool::new(sim.model(), 2).unwrap();
+    let mut out = Rollouts::new(SAMPLES, HORIZON, sim.model().num_keypoints());
+    pool.rollout(&rebuilt, &controls, &mut out).unwrap();
+    assert_eq!(out.keypoints(), run_pool(2, &controls).keypoints());
+}
+
+#[test]
+fn state_values_of_the_wrong_length_or_not_finite_are_refused() {
+    let sim = moving_chain(0);
+    let values = sim.state().as_slice().to_vec();
+    let short = PhysicsState::from_values(sim.model(), &values[1..]);
+    assert!(
+        matches!(short, Err(DynamicsError::Shape { expected, got, .. }) if got + 1 == expected),
+        "{short:?}"
+    );
+    let mut nan = values.clone();
+    nan[3] = f64::NAN;
+    let err = PhysicsState::from_values(sim.model(), &nan).unwrap_err();
+    assert!(err.to_string().contains("value 3 is NaN"), "{err}");
 }

@@ -1,0 +1,33 @@
+//! Rust errors as Python exceptions: bad input (shapes, configs, states) is a `ValueError`,
+//! a simulation that diverged or a failed load a `RuntimeError`; an exception raised by the
+//! caller's own callable comes back unchanged.
+
+use pyo3::PyErr;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use subdiff_dynamics::DynamicsError;
+use subdiff_mppi::MppiError;
+
+/// A dynamics error as the exception a Python user expects.
+pub fn dynamics(err: DynamicsError) -> PyErr {
+    match err {
+        DynamicsError::Shape { .. }
+        | DynamicsError::Config(_)
+        | DynamicsError::Restore(_)
+        | DynamicsError::ForeignState { .. }
+        | DynamicsError::Model { .. }
+        | DynamicsError::Load { .. } => PyValueError::new_err(err.to_string()),
+        _ => PyRuntimeError::new_err(err.to_string()),
+    }
+}
+
+/// An MPPI error; the caller's own exception if their callable raised one.
+pub fn mppi(err: MppiError) -> PyErr {
+    match err {
+        MppiError::Evaluation(inner) => match inner.downcast::<PyErr>() {
+            Ok(raised) => *raised,
+            Err(other) => PyValueError::new_err(other.to_string()),
+        },
+        MppiError::AllSamplesInfeasible { .. } => PyRuntimeError::new_err(err.to_string()),
+        _ => PyValueError::new_err(err.to_string()),
+    }
+}

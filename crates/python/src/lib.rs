@@ -1,0 +1,30 @@
+//! The native half of the Python package `subdiff` (`subdiff._native`): thin PyO3 wrappers
+//! over the workspace's crates, numpy arrays in and out. The Python half (`python/subdiff`)
+//! loads MuJoCo from the `mujoco` package before importing this module, so that both share one
+//! library, and re-exports these classes:
+//!
+//! - [`pool::PyRolloutPool`] (`subdiff.RolloutPool`): batched MuJoCo rollouts from a state
+//!   vector, released from the GIL while they run;
+//! - [`mppi::PyMppi`] (`subdiff.Mppi`): MPPI over Python callables, in pytorch_mppi's
+//!   calling convention, or over whole control sequences.
+
+use pyo3::prelude::*;
+
+mod errors;
+mod mppi;
+mod pool;
+
+/// The version of the MuJoCo library this module runs on (`mj_versionString`).
+#[pyfunction]
+fn mujoco_version() -> &'static str {
+    subdiff_dynamics::mujoco_version()
+}
+
+#[pymodule]
+#[pyo3(name = "_native")]
+fn subdiff_native(module: &Bound<'_, PyModule>) -> PyResult<()> {
+    module.add_function(wrap_pyfunction!(mujoco_version, module)?)?;
+    module.add_class::<pool::PyRolloutPool>()?;
+    module.add_class::<mppi::PyMppi>()?;
+    Ok(())
+}
