@@ -4,7 +4,11 @@
   calling convention (``command(state, dynamics, running_cost)``), or over whole control
   sequences (``command_rollouts(state, rollout_cost)``);
 - ``RolloutPool``: K gripper-displacement sequences simulated in parallel from one MuJoCo state
-  vector (``mujoco.mj_getState`` with ``mjSTATE_INTEGRATION``), the GIL released meanwhile.
+  vector (``mujoco.mj_getState`` with ``mjSTATE_INTEGRATION``), the GIL released meanwhile;
+- ``Task`` and ``Simulator``: the rope and the notebook (model, episode limit, seeded starts,
+  test pairs) and one simulation stepped by gripper displacements;
+- the Gymnasium environments ``subdiff/Rope-v0`` and ``subdiff/Notebook-v0``
+  (``subdiff.envs``), registered on import.
 
 ``subdiff`` runs on the MuJoCo library of the ``mujoco`` package (3.17.0): importing it imports
 ``mujoco`` first, so both share one library in the process.
@@ -42,6 +46,18 @@ if _native.mujoco_version() != MUJOCO_VERSION or mujoco.mj_versionString() != MU
         f"({MUJOCO_LIBRARY})"
     )
 
-from ._native import Mppi, RolloutPool, mujoco_version  # noqa: E402
+from ._native import Mppi, RolloutPool, Simulator, Task, mujoco_version  # noqa: E402
+from . import envs  # noqa: E402
 
-__all__ = ["MUJOCO_LIBRARY", "MUJOCO_VERSION", "Mppi", "RolloutPool", "mujoco_version"]
+envs.register()
+
+__all__ = [
+    "MUJOCO_LIBRARY",
+    "MUJOCO_VERSION",
+    "Mppi",
+    "RolloutPool",
+    "Simulator",
+    "Task",
+    "envs",
+    "mujoco_version",
+]

@@ -8,7 +8,7 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
-def test_the_readme_example_drags_the_rope_end_near_its_target(monkeypatch, capsys):
+def test_the_readme_mppi_example_drags_the_rope_end_near_its_target(monkeypatch, capsys):
     readme = (ROOT / "python" / "README.md").read_text()
     example = re.search(r"```python\n(.*?)```", readme, re.S).group(1)
     monkeypatch.chdir(ROOT)
@@ -17,3 +17,12 @@ def test_the_readme_example_drags_the_rope_end_near_its_target(monkeypatch, caps
     remaining = np.linalg.norm(scope["data"].site_xpos[scope["tip"]] - scope["target"])
     assert remaining < 0.03, f"{remaining * 100:.1f} cm left of 10"
     assert "cm from the target" in capsys.readouterr().out
+
+
+def test_the_readme_environment_example_runs(monkeypatch):
+    readme = (ROOT / "python" / "README.md").read_text()
+    example = re.findall(r"```python\n(.*?)```", readme, re.S)[1]
+    scope = {}
+    exec(compile(example, "README.md", "exec"), scope)
+    assert scope["frame"].shape == (480, 480, 3)
+    assert scope["info"]["distance_cm"] > 50.0

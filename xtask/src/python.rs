@@ -1,20 +1,62 @@
 //! `cargo xtask pytest`: the Python package's tests, in a virtual environment of the
 //! workspace's (`target/python/venv`), after `pip install ./python[test]` there (maturin builds
-//! `crates/python` in release; a rebuild with nothing changed takes seconds).
+//! `crates/python` in release; a rebuild with nothing changed takes seconds). The environments'
+//! frames render on OSMesa: Debian's `libosmesa6` is installed first if missing.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus};
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 
 /// The virtual environment the package is installed and tested in.
 fn venv(root: &Path) -> PathBuf {
     root.join("target").join("python").join("venv")
 }
 
+/// Makes sure `libOSMesa.so.8` (software OpenGL, for offscreen rendering) is installed:
+/// through apt when missing and running as root, else an error saying what to install.
+fn ensure_osmesa() -> Result<()> {
+    let installed = || {
+        Command::new("ldconfig")
+            .arg("-p")
+            .output()
+            .is_ok_and(|out| String::from_utf8_lossy(&out.stdout).contains("libOSMesa.so.8"))
+    };
+    if installed() {
+        return Ok(());
+    }
+    let root = Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|out| out.stdout.trim_ascii() == b"0");
+    if !root {
+        bail!("the environments' rendering tests need OSMesa: sudo apt install libosmesa6");
+    }
+    eprintln!("installing libosmesa6 (Debian) for offscreen rendering");
+    let apt = |args: &[&str]| {
+        Command::new("apt-get")
+            .args(args)
+            .env("DEBIAN_FRONTEND", "noninteractive")
+            .status()
+            .is_ok_and(|status| status.success())
+    };
+    let install = [
+        "install",
+        "-y",
+        "-q",
+        "--no-install-recommends",
+        "libosmesa6",
+    ];
+    if !(apt(&install) || (apt(&["update", "-q"]) && apt(&install))) || !installed() {
+        bail!("`apt-get install libosmesa6` failed: install OSMesa (libOSMesa.so.8) by hand");
+    }
+    Ok(())
+}
+
 /// Creates the virtual environment if needed, installs the package into it, runs pytest over
 /// `python/tests` with `args`.
 pub fn test(root: &Path, args: &[String]) -> Result<ExitStatus> {
+    ensure_osmesa()?;
     let venv = venv(root);
     let bin = venv.join("bin");
     if !bin.join("python").is_file() {

@@ -6,6 +6,7 @@ use pyo3::PyErr;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use subdiff_dynamics::DynamicsError;
 use subdiff_mppi::MppiError;
+use subdiff_tasks::TaskError;
 
 /// A dynamics error as the exception a Python user expects.
 pub fn dynamics(err: DynamicsError) -> PyErr {
@@ -29,5 +30,14 @@ pub fn mppi(err: MppiError) -> PyErr {
         },
         MppiError::AllSamplesInfeasible { .. } => PyRuntimeError::new_err(err.to_string()),
         _ => PyValueError::new_err(err.to_string()),
+    }
+}
+
+/// A task error: a simulation that diverged is a `RuntimeError`, anything else (an unknown
+/// task, a malformed test set, a script that cannot be played) a `ValueError`.
+pub fn task(err: TaskError) -> PyErr {
+    match err {
+        TaskError::Dynamics(inner) => dynamics(inner),
+        other => PyValueError::new_err(other.to_string()),
     }
 }

@@ -6,13 +6,17 @@
 //! - [`pool::PyRolloutPool`] (`subdiff.RolloutPool`): batched MuJoCo rollouts from a state
 //!   vector, released from the GIL while they run;
 //! - [`mppi::PyMppi`] (`subdiff.Mppi`): MPPI over Python callables, in pytorch_mppi's
-//!   calling convention, or over whole control sequences.
+//!   calling convention, or over whole control sequences;
+//! - [`task::PyTask`] and [`task::PySimulator`] (`subdiff.Task`, `subdiff.Simulator`): the
+//!   rope and the notebook, their test pairs, and one simulation stepped by gripper
+//!   displacements, under the Gymnasium environments of `subdiff.envs`.
 
 use pyo3::prelude::*;
 
 mod errors;
 mod mppi;
 mod pool;
+mod task;
 
 /// The version of the MuJoCo library this module runs on (`mj_versionString`).
 #[pyfunction]
@@ -26,5 +30,7 @@ fn subdiff_native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(mujoco_version, module)?)?;
     module.add_class::<pool::PyRolloutPool>()?;
     module.add_class::<mppi::PyMppi>()?;
+    module.add_class::<task::PyTask>()?;
+    module.add_class::<task::PySimulator>()?;
     Ok(())
 }
