@@ -7,6 +7,8 @@
   vector (``mujoco.mj_getState`` with ``mjSTATE_INTEGRATION``), the GIL released meanwhile;
 - ``Task`` and ``Simulator``: the rope and the notebook (model, episode limit, seeded starts,
   test pairs) and one simulation stepped by gripper displacements;
+- ``Planner``: MPPI alone or the Subgoal Diffuser over the shipped models, fed observed
+  keypoints (``plan(keypoints, gripper)``), each fitted to a full MuJoCo state;
 - the Gymnasium environments ``subdiff/Rope-v0`` and ``subdiff/Notebook-v0``
   (``subdiff.envs``), registered on import.
 
@@ -46,7 +48,7 @@ if _native.mujoco_version() != MUJOCO_VERSION or mujoco.mj_versionString() != MU
         f"({MUJOCO_LIBRARY})"
     )
 
-from ._native import Mppi, RolloutPool, Simulator, Task, mujoco_version  # noqa: E402
+from ._native import Mppi, Planner, RolloutPool, Simulator, Task, mujoco_version  # noqa: E402
 from . import envs  # noqa: E402
 
 envs.register()
@@ -55,6 +57,7 @@ __all__ = [
     "MUJOCO_LIBRARY",
     "MUJOCO_VERSION",
     "Mppi",
+    "Planner",
     "RolloutPool",
     "Simulator",
     "Task",

@@ -26,3 +26,11 @@ def test_the_readme_environment_example_runs(monkeypatch):
     exec(compile(example, "README.md", "exec"), scope)
     assert scope["frame"].shape == (480, 480, 3)
     assert scope["info"]["distance_cm"] > 50.0
+
+
+def test_the_readme_planner_example_runs():
+    readme = (ROOT / "python" / "README.md").read_text()
+    example = re.findall(r"```python\n(.*?)```", readme, re.S)[2]
+    scope = {}
+    exec(compile(example, "README.md", "exec"), scope)
+    assert scope["step"]["chain"].shape[1:] == (10, 3)

@@ -4,7 +4,8 @@
 //!   `connect` equality, and keypoint sites `k0…k{K-1}` (the object state, the paper's o).
 //! - [`PhysicsState`]: a full `mj_getState` snapshot; restoring and stepping is bit-exact.
 //! - [`Observation`]: keypoints `[K,3]` and gripper position `[3]`, metres.
-//! - [`Simulator`]: one simulation stepped by gripper displacements u (see [`ControlConfig`]).
+//! - [`Simulator`]: one simulation stepped by gripper displacements u (see [`ControlConfig`]);
+//!   [`Simulator::fit_keypoints`] fits its configuration to observed keypoints ([`Fit`]).
 //! - [`RolloutPool`]: N control sequences `[N,H,3]` from one start, in parallel, into
 //!   preallocated [`Rollouts`] `[N,H,K,3]`; diverged rollouts are flagged, never a panic.
 //!
@@ -29,6 +30,7 @@
 
 mod control;
 mod error;
+mod fit;
 mod model;
 mod observation;
 mod rollout;
@@ -38,6 +40,7 @@ mod state;
 
 pub use control::ControlConfig;
 pub use error::{Divergence, DivergenceCause, DynamicsError, Result};
+pub use fit::Fit;
 pub use model::{GRIPPER_BODY, KEYPOINT_PREFIX, Model};
 pub use observation::Observation;
 pub use rollout::{RolloutPool, Rollouts};

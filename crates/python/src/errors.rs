@@ -41,3 +41,9 @@ pub fn task(err: TaskError) -> PyErr {
         other => PyValueError::new_err(other.to_string()),
     }
 }
+
+/// A planner error (an unknown method, a bad config, models that are missing or for another
+/// task) as a `ValueError`.
+pub fn planner(err: subdiff_planner::Error) -> PyErr {
+    PyValueError::new_err(err.to_string())
+}

@@ -9,12 +9,15 @@
 //!   calling convention, or over whole control sequences;
 //! - [`task::PyTask`] and [`task::PySimulator`] (`subdiff.Task`, `subdiff.Simulator`): the
 //!   rope and the notebook, their test pairs, and one simulation stepped by gripper
-//!   displacements, under the Gymnasium environments of `subdiff.envs`.
+//!   displacements, under the Gymnasium environments of `subdiff.envs`;
+//! - [`planner::PyPlanner`] (`subdiff.Planner`): a planner over the shipped models, fed
+//!   observed keypoints (fitted to a full state each step).
 
 use pyo3::prelude::*;
 
 mod errors;
 mod mppi;
+mod planner;
 mod pool;
 mod task;
 
@@ -32,5 +35,6 @@ fn subdiff_native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_class::<mppi::PyMppi>()?;
     module.add_class::<task::PyTask>()?;
     module.add_class::<task::PySimulator>()?;
+    module.add_class::<planner::PyPlanner>()?;
     Ok(())
 }

@@ -4,7 +4,9 @@
 
 use std::sync::Arc;
 
-use numpy::{AllowTypeChange, PyArray, PyArray1, PyArray2, PyArrayLike1, PyArrayMethods};
+use numpy::{
+    AllowTypeChange, PyArray, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2, PyArrayMethods,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -127,6 +129,31 @@ impl PyTask {
         dict.set_item("start", PyArray::from_slice(py, episode.start.as_slice()))?;
         dict.set_item("goal", keypoint_array(py, &episode.goal)?)?;
         Ok(dict)
+    }
+
+    /// The state vector whose keypoints best match `keypoints` `[K, 3]` with the gripper at
+    /// `gripper` `[3]`, at rest (a state estimator's output made a full state), fitted from
+    /// the state vector `initial` (default: the seed-0 start); returns `(state, rms)`, the
+    /// fit's RMS keypoint residual in metres.
+    #[pyo3(signature = (keypoints, gripper, initial = None))]
+    fn fit_state<'py>(
+        &self,
+        py: Python<'py>,
+        keypoints: PyArrayLike2<'py, f64, AllowTypeChange>,
+        gripper: [f64; 3],
+        initial: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
+        let initial = initial
+            .map(|values| {
+                PhysicsState::from_values(self.task.model(), values.as_slice()?)
+                    .map_err(errors::dynamics)
+            })
+            .transpose()?;
+        let (state, fit) = self
+            .task
+            .fit_state(&keypoints.to_vec()?, gripper, initial.as_ref())
+            .map_err(errors::task)?;
+        Ok((PyArray::from_slice(py, state.as_slice()), fit.rms))
     }
 
     /// A simulation of the task's model at its initial state.

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use subdiff_dynamics::{ControlConfig, Model, PhysicsState, Simulator};
+use subdiff_dynamics::{ControlConfig, Fit, Model, PhysicsState, Simulator};
 use subdiff_sdf::Scene;
 
 use crate::error::{Result, TaskError};
@@ -149,6 +149,24 @@ pub trait Task: Send + Sync {
     fn reset(&self, seed: u64) -> Result<(PhysicsState, Scene)> {
         let sim = self.start(seed)?;
         Ok((sim.state(), sim.scene()?))
+    }
+
+    /// The physics state whose keypoints best match `keypoints` (K × 3 values) with the
+    /// gripper at `gripper`, at rest: what a state estimator's output becomes for planners
+    /// that roll out from a full state. Fitted from `initial` (the previous fit, when
+    /// tracking), else from the seed-0 start; returns the state and the fit's residual.
+    fn fit_state(
+        &self,
+        keypoints: &[f64],
+        gripper: [f64; 3],
+        initial: Option<&PhysicsState>,
+    ) -> Result<(PhysicsState, Fit)> {
+        let mut sim = self.start(0)?;
+        if let Some(initial) = initial {
+            sim.restore(initial)?;
+        }
+        let fit = sim.fit_keypoints(keypoints, gripper)?;
+        Ok((sim.state(), fit))
     }
 
     /// Task-specific success checks at the end of an episode (`sim` at its final state,

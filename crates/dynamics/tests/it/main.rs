@@ -2,6 +2,7 @@
 
 mod common;
 mod divergence;
+mod fit;
 mod loading;
 mod readout;
 mod rollout;

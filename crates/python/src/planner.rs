@@ -1,0 +1,177 @@
+//! `subdiff.Planner`: a planner of the evaluation (MPPI alone, the Subgoal Diffuser, …) fed
+//! observed keypoints, as a state estimator would feed it on a real robot.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use numpy::{
+    AllowTypeChange, PyArray, PyArrayLike1, PyArrayLike2, PyArrayMethods, PyUntypedArrayMethods,
+};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use subdiff_dynamics::{Observation, PhysicsState};
+use subdiff_planner::{Method, Models, PlannerConfig};
+use subdiff_tasks::{Episode, Planner, Task, assets_dir, task_by_name};
+
+use crate::errors;
+
+/// A closed-loop planner over a task's shipped models.
+///
+/// `Planner.load(task, method, models=None, config=None, threads=0)`: `method` is one of
+/// `subgoal-diffuser`, `mppi`, `diffusion-policy`, `decision-diffuser`, `straight-line`;
+/// `models` a folder of trained models (default: the shipped `assets/checkpoints/<task>`),
+/// `config` a planner config TOML (default: `assets/configs/planner.toml`). Then
+/// `reset(goal)` and, every control step, `plan(keypoints, gripper)`: the planner rolls out
+/// from a full MuJoCo state, fitted to the keypoints (from the previous step's fit).
+#[pyclass(name = "Planner", module = "subdiff", unsendable)]
+pub struct PyPlanner {
+    task: Arc<dyn Task>,
+    planner: Box<dyn Planner>,
+    goal: Vec<f64>,
+    fitted: Option<PhysicsState>,
+    chain: Vec<Vec<f64>>,
+    step: usize,
+}
+
+#[pymethods]
+impl PyPlanner {
+    #[staticmethod]
+    #[pyo3(signature = (task, method, models = None, config = None, threads = 0))]
+    fn load(
+        task: &str,
+        method: &str,
+        models: Option<PathBuf>,
+        config: Option<PathBuf>,
+        threads: usize,
+    ) -> PyResult<Self> {
+        let task: Arc<dyn Task> = task_by_name(task).map_err(errors::task)?.into();
+        let method: Method = method.parse().map_err(errors::planner)?;
+        if method == Method::Oracle {
+            return Err(PyValueError::new_err(
+                "the oracle reads a test pair's own goal script: it cannot plan from keypoints",
+            ));
+        }
+        let assets = assets_dir();
+        let models = models.unwrap_or_else(|| assets.join("checkpoints").join(task.name()));
+        let config = config.unwrap_or_else(|| assets.join("configs").join("planner.toml"));
+        let config = PlannerConfig::read(&config).map_err(errors::planner)?;
+        let models = Models::load(&models, method).map_err(errors::planner)?;
+        let planner = method
+            .planner(task.model(), &config, &models, threads)
+            .map_err(errors::planner)?;
+        Ok(Self {
+            task,
+            planner,
+            goal: Vec::new(),
+            fitted: None,
+            chain: Vec::new(),
+            step: 0,
+        })
+    }
+
+    /// Starts an episode towards `goal` (keypoints `[K, 3]`, metres) in the task's scene of
+    /// `seed` (its obstacles; the planner's sampling streams derive from it too).
+    #[pyo3(signature = (goal, seed = 0))]
+    fn reset(&mut self, goal: PyArrayLike2<'_, f64, AllowTypeChange>, seed: u64) -> PyResult<()> {
+        let k = self.task.model().num_keypoints();
+        if goal.shape() != [k, 3] {
+            return Err(PyValueError::new_err(format!(
+                "the goal must be keypoints [{k}, 3], got shape {:?}",
+                goal.shape()
+            )));
+        }
+        let goal = goal.to_vec()?;
+        let (start, scene) = self.task.reset(seed).map_err(errors::task)?;
+        let episode = Episode {
+            name: "python".into(),
+            seed,
+            start: start.clone(),
+            goal: goal.clone(),
+            scene,
+            limit: self.task.episode_limit(),
+            goal_path: Vec::new(),
+        };
+        self.planner
+            .reset(&episode)
+            .map_err(|err| PyRuntimeError::new_err(format!("planner reset: {err}")))?;
+        (self.goal, self.fitted, self.chain, self.step) = (goal, Some(start), Vec::new(), 0);
+        Ok(())
+    }
+
+    /// The command for the current control step from observed keypoints `[K, 3]` and gripper
+    /// `[3]` (metres): `{"command" [3], "chain" [n, K, 3] (the subgoals still followed, the
+    /// goal last; the goal alone for MPPI), "generated" (a chain was generated at this step),
+    /// "fit_rms" (metres), "seconds"}`.
+    fn plan<'py>(
+        &mut self,
+        py: Python<'py>,
+        keypoints: PyArrayLike2<'py, f64, AllowTypeChange>,
+        gripper: PyArrayLike1<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let Some(previous) = &self.fitted else {
+            return Err(PyRuntimeError::new_err("call reset(goal) before plan"));
+        };
+        let k = self.task.model().num_keypoints();
+        let gripper: [f64; 3] = gripper
+            .as_slice()?
+            .try_into()
+            .map_err(|_| PyValueError::new_err("the gripper is a position of 3 values"))?;
+        if keypoints.shape() != [k, 3] {
+            return Err(PyValueError::new_err(format!(
+                "keypoints must have shape [{k}, 3], got {:?}",
+                keypoints.shape()
+            )));
+        }
+        let stacked = keypoints.to_vec()?;
+        let (state, fit) = self
+            .task
+            .fit_state(&stacked, gripper, Some(previous))
+            .map_err(errors::task)?;
+        let observation = Observation {
+            keypoints: stacked
+                .chunks_exact(3)
+                .map(|p| [p[0], p[1], p[2]])
+                .collect(),
+            gripper,
+        };
+        let planned = self
+            .planner
+            .plan(&observation, &state, self.step)
+            .map_err(|err| {
+                PyRuntimeError::new_err(format!("planner at step {}: {err}", self.step))
+            })?;
+        self.step += 1;
+        self.fitted = Some(state);
+        let generated = planned.generation.is_some();
+        if let Some(generation) = planned.generation {
+            self.chain = generation.chain;
+        }
+        let followed: Vec<f64> = if planned.subgoals == 0 || self.chain.is_empty() {
+            self.goal.clone()
+        } else {
+            let skip = self.chain.len().saturating_sub(planned.subgoals);
+            self.chain[skip..].concat()
+        };
+        let dict = PyDict::new(py);
+        dict.set_item("command", PyArray::from_slice(py, &planned.command))?;
+        dict.set_item(
+            "chain",
+            PyArray::from_slice(py, &followed).reshape([followed.len() / (3 * k), k, 3])?,
+        )?;
+        dict.set_item("generated", generated)?;
+        dict.set_item("fit_rms", fit.rms)?;
+        dict.set_item("seconds", planned.elapsed.as_secs_f64())?;
+        Ok(dict)
+    }
+
+    /// The planner's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.planner.name().to_string()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Planner({:?}, {:?})", self.task.name(), self.planner.name())
+    }
+}
