@@ -3,6 +3,8 @@
 //! xtask links no MuJoCo itself: each command that needs it runs `setup` first, then cargo,
 //! whose workspace configuration finds the library in `.mujoco/lib`.
 
+mod apt;
+mod browser;
 mod mujoco;
 mod python;
 
@@ -17,8 +19,12 @@ cargo xtask <command> [args...]
 Commands of the workspace:
   setup             fetch MuJoCo 3.17.0 into .mujoco/lib (idempotent)
   test [args]       setup, then `cargo test --workspace [args]`; without args, then pytest
+                    and report-check
   pytest [args]     the Python package's tests: `pip install ./python[test]` into
                     target/python/venv, then `pytest python/tests [args]` there
+  report-check [--screenshot FILE]
+                    a short eval's report.html in headless Chromium (DevTools): no console
+                    error at two steps set through the URL fragment, different drawings
   bench [args]      setup, then every criterion benchmark (`cargo bench --workspace [args]`),
                     then the Python peers (mujoco.rollout, PyTorch); prints the side-by-side
                     tables
@@ -93,7 +99,15 @@ fn run() -> Result<ExitStatus> {
             if !status.success() || !rest.is_empty() {
                 return Ok(status);
             }
-            python::test(&root, &[])
+            let status = python::test(&root, &[])?;
+            if !status.success() {
+                return Ok(status);
+            }
+            browser::check(&root, &[])
+        }
+        "report-check" => {
+            mujoco::setup(&root)?;
+            browser::check(&root, &rest)
         }
         "pytest" => {
             mujoco::setup(&root)?;
@@ -158,7 +172,7 @@ fn peers(root: &Path) -> Result<ExitStatus> {
 }
 
 /// Runs `cargo <fixed> <extra>` in the workspace; its status.
-fn cargo(root: &Path, fixed: &[&str], extra: &[String]) -> Result<ExitStatus> {
+pub fn cargo(root: &Path, fixed: &[&str], extra: &[String]) -> Result<ExitStatus> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     Command::new(&cargo)
         .args(fixed)

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, ensure};
 
 /// The virtual environment the package is installed and tested in.
 fn venv(root: &Path) -> PathBuf {
@@ -25,31 +25,11 @@ fn ensure_osmesa() -> Result<()> {
     if installed() {
         return Ok(());
     }
-    let root = Command::new("id")
-        .arg("-u")
-        .output()
-        .is_ok_and(|out| out.stdout.trim_ascii() == b"0");
-    if !root {
-        bail!("the environments' rendering tests need OSMesa: sudo apt install libosmesa6");
-    }
-    eprintln!("installing libosmesa6 (Debian) for offscreen rendering");
-    let apt = |args: &[&str]| {
-        Command::new("apt-get")
-            .args(args)
-            .env("DEBIAN_FRONTEND", "noninteractive")
-            .status()
-            .is_ok_and(|status| status.success())
-    };
-    let install = [
-        "install",
-        "-y",
-        "-q",
-        "--no-install-recommends",
-        "libosmesa6",
-    ];
-    if !(apt(&install) || (apt(&["update", "-q"]) && apt(&install))) || !installed() {
-        bail!("`apt-get install libosmesa6` failed: install OSMesa (libOSMesa.so.8) by hand");
-    }
+    crate::apt::install("libosmesa6")?;
+    ensure!(
+        installed(),
+        "libOSMesa.so.8 is missing after installing libosmesa6"
+    );
     Ok(())
 }
 

@@ -6,12 +6,13 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use subdiff_planner::{Method, Models, PlannerConfig};
+use subdiff_sdf::Scene;
 use subdiff_tasks::{Task, TestSet, task_by_name};
 
 use crate::episodes::{self, Episodes};
 use crate::kept::Keeper;
 use crate::runs::runs;
-use crate::{origin, report};
+use crate::{origin, report, report_page};
 
 /// Options of `subdiff eval`.
 #[derive(clap::Args)]
@@ -97,8 +98,9 @@ pub fn planner_config(path: Option<&Path>) -> Result<PlannerConfig> {
     Ok(PlannerConfig::read(path.unwrap_or(&chosen))?)
 }
 
-/// Runs the evaluation and writes `results.json`, `distances.csv` and `plot.svg` (plus each
-/// episode and its plot in `episodes/`, from which an interrupted run resumes).
+/// Runs the evaluation and writes `results.json`, `distances.csv`, `plot.svg` and
+/// `report.html` (plus each episode and its plot in `episodes/`, from which an interrupted run
+/// resumes).
 pub fn run(args: &EvalArgs) -> Result<()> {
     anyhow::ensure!(!args.seeds.is_empty(), "--seeds needs at least one seed");
     let task = task_by_name(&args.task)?;
@@ -170,6 +172,13 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let name = episodes.planner_name().to_string();
     let (mean, std) = report::write(&out, task.name(), &name, &args.seeds, &records, &measures)
         .with_context(|| format!("writing {}", out.display()))?;
+    let scenes: Vec<&Scene> = records
+        .iter()
+        .map(|record| &obstacles[record.name.as_str()])
+        .collect();
+    let page = out.join("report.html");
+    report_page::write(&page, task.as_ref(), &name, &args.seeds, &records, &scenes)
+        .with_context(|| format!("writing {}", page.display()))?;
     say!(
         "{name} on {}: {mean:.2} ± {std:.2} cm over {} pairs × {} seeds (minimum distance to the goal, as in Table 1)",
         task.name(),
@@ -192,7 +201,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         say!("{summary}");
     }
     say!(
-        "wrote {}/{{results.json,distances.csv,plot.svg}}",
+        "wrote {}/{{results.json,distances.csv,plot.svg,report.html}}",
         out.display()
     );
     Ok(())

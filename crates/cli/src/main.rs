@@ -17,6 +17,7 @@ mod migrate;
 mod origin;
 mod overlay;
 mod report;
+mod report_page;
 mod runs;
 mod sample;
 mod table;

@@ -360,7 +360,7 @@ fn eval_writes_its_reports_and_bad_input_is_one_clear_error() {
         dir.path(),
     );
     assert!(run.status.success(), "{}", text(&run));
-    for file in ["results.json", "distances.csv", "plot.svg"] {
+    for file in ["results.json", "distances.csv", "plot.svg", "report.html"] {
         assert!(dir.path().join("eval").join(file).exists(), "{file}");
     }
     let csv = std::fs::read_to_string(dir.path().join("eval/distances.csv")).unwrap();
@@ -394,6 +394,19 @@ fn eval_writes_its_reports_and_bad_input_is_one_clear_error() {
         dir.path(),
     );
     assert!(run.status.success(), "{}", text(&run));
+    // The report page holds the episode's data, the obstacles' footprints among it.
+    let page = std::fs::read_to_string(dir.path().join("boxes/report.html")).unwrap();
+    let data = page
+        .split_once("const DATA = ")
+        .and_then(|(_, rest)| rest.split_once(";\n"))
+        .unwrap()
+        .0;
+    let data: serde_json::Value = serde_json::from_str(data).unwrap();
+    let episode = &data["episodes"][0];
+    assert_eq!(episode["name"], "obstacles-7");
+    assert_eq!(episode["trajectory"].as_array().unwrap().len(), 3);
+    assert!(!episode["obstacles"].as_array().unwrap().is_empty());
+    assert!(!page.contains("/*DATA*/") && !page.contains("http"));
     assert!(
         text(&run).contains("against the obstacles alone: the gripper entered one in 0 of 1"),
         "{}",
@@ -797,12 +810,15 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
         "| Decision Diffuser |",
         "| Ours w/o coarse-to-fine |",
         "| Ours w/ fixed # subgoals + fixed horizon |",
+        "| Ours w/ fixed # subgoals + receding horizon |",
         "2.2 ± 0.9",
         "10 ± 6",
         "7.6 ± 1.7",
         "2.5 ± 0.7",
         "3.1 ± 4.0",
         "2.4 ± 3.4",
+        "3.4 ± 1.8",
+        "56 ± 9",
     ] {
         assert!(table.contains(expected), "{expected}: {table}");
     }
@@ -814,6 +830,8 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
         "rope/authored/decision-diffuser/seed0.csv",
         "rope/authored/no-coarse-to-fine/seed0.csv",
         "rope/authored/fixed-horizon/seed0.csv",
+        "rope/authored/receding-horizon/seed0.csv",
+        "notebook/authored/decision-diffuser/seed0.csv",
     ] {
         assert!(quick.join(row).exists(), "{row}");
     }

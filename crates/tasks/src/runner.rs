@@ -35,6 +35,10 @@ pub struct EpisodeRecord {
     /// The keypoints at the start, K × 3 values.
     #[serde(default)]
     pub start_keypoints: Vec<f64>,
+    /// The keypoints at the start and after each step (K × 3 values each; empty in records
+    /// kept before it was added): what the report page plays.
+    #[serde(default)]
+    pub trajectory: Vec<Vec<f64>>,
     /// The keypoints at the end, K × 3 values.
     pub final_keypoints: Vec<f64>,
     /// The goal, K × 3 values.
@@ -146,6 +150,7 @@ pub fn run_episode_with_progress(
         distances_cm: vec![distance_cm(&observation.stacked_keypoints(), &episode.goal)],
         gripper: vec![observation.gripper],
         start_keypoints: observation.stacked_keypoints(),
+        trajectory: vec![observation.stacked_keypoints()],
         final_keypoints: Vec::new(),
         goal: episode.goal.clone(),
         planning_time: Duration::ZERO,
@@ -179,7 +184,9 @@ pub fn run_episode_with_progress(
             Err(err) => return Err(err.into()),
         }
         observation = sim.observe();
-        let distance = distance_cm(&observation.stacked_keypoints(), &episode.goal);
+        let keypoints = observation.stacked_keypoints();
+        let distance = distance_cm(&keypoints, &episode.goal);
+        record.trajectory.push(keypoints);
         record.distances_cm.push(distance);
         record.gripper.push(observation.gripper);
         progress(step + 1, distance);

@@ -83,6 +83,16 @@ fn the_runner_records_the_metric_at_every_step() {
     assert_eq!(record.planning_time, Duration::from_millis(120));
     assert_eq!(record.steps.len(), 120);
     assert_eq!(record.start_keypoints.len(), 30);
+    // The trajectory holds every state the metric was taken of.
+    assert_eq!(record.trajectory.len(), 121);
+    assert_eq!(record.trajectory[0], record.start_keypoints);
+    assert_eq!(record.trajectory.last(), Some(&record.final_keypoints));
+    for (keypoints, distance) in record.trajectory.iter().zip(&record.distances_cm) {
+        assert_eq!(
+            subdiff_tasks::metric::distance_cm(keypoints, &episode.goal),
+            *distance
+        );
+    }
     // The episode's goal path is the goal script's: it ends at the goal.
     let last = episode.goal_path.last().unwrap();
     assert!(subdiff_tasks::metric::distance_cm(last, &episode.goal) < 0.01);
@@ -158,6 +168,7 @@ fn obstacle_measures_count_against_the_obstacles_alone() {
         // The gripper passes 3 cm into the cube's top face.
         gripper: vec![[0.0, 0.0, 0.5], [1.0, 0.0, 0.17], [2.0, 0.0, 0.5]],
         start_keypoints: Vec::new(),
+        trajectory: Vec::new(),
         final_keypoints: Vec::new(),
         goal: Vec::new(),
         planning_time: Duration::ZERO,
