@@ -1,6 +1,7 @@
-//! Rust errors as Python exceptions: bad input (shapes, configs, states) is a `ValueError`,
-//! a simulation that diverged or a failed load a `RuntimeError`; an exception raised by the
-//! caller's own callable comes back unchanged.
+//! Rust errors as Python exceptions: bad input (shapes, configs, states, a model that does not
+//! load) is a `ValueError`; a simulation that diverged, all samples infeasible or a failed
+//! allocation a `RuntimeError`; an exception raised by the caller's own callable comes back
+//! unchanged.
 
 use pyo3::PyErr;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
