@@ -26,7 +26,7 @@ Commands of the workspace:
                     a short eval's report.html in headless Chromium (DevTools): no console
                     error at two steps set through the URL fragment, different drawings
   bench [args]      setup, then every criterion benchmark (`cargo bench --workspace [args]`),
-                    then the Python peers (mujoco.rollout, PyTorch); prints the side-by-side
+                    then the Python peers (mujoco.rollout, PyTorch, pytorch_mppi); prints the side-by-side
                     tables
   help              this text
 
@@ -153,11 +153,11 @@ fn subdiff(root: &Path, command: &str, args: &[String]) -> Result<ExitStatus> {
         .with_context(|| format!("cannot run {}", binary.display()))
 }
 
-/// Runs the Python peers of the benchmarks (MuJoCo's rollout, PyTorch's train step), each
-/// printing its side-by-side table.
+/// Runs the Python peers of the benchmarks (MuJoCo's rollout, PyTorch's train step,
+/// pytorch_mppi's MPPI command), each printing its side-by-side table.
 fn peers(root: &Path) -> Result<ExitStatus> {
     let script = root.join("benches").join("peer").join("run.sh");
-    for peer in ["rollout", "unet_train"] {
+    for peer in ["rollout", "unet_train", "python_mppi"] {
         let status = Command::new("bash")
             .arg(&script)
             .arg(peer)
