@@ -10,7 +10,7 @@ use numpy::{
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use subdiff_dynamics::{Observation, PhysicsState};
+use subdiff_dynamics::{Observation, Simulator};
 use subdiff_planner::{Method, Models, PlannerConfig};
 use subdiff_tasks::{Episode, Planner, Task, assets_dir, task_by_name};
 
@@ -29,7 +29,8 @@ pub struct PyPlanner {
     task: Arc<dyn Task>,
     planner: Box<dyn Planner>,
     goal: Vec<f64>,
-    fitted: Option<PhysicsState>,
+    /// The previous step's fitted state, from which the next fit starts (`None` before reset).
+    fitted: Option<Simulator>,
     chain: Vec<Vec<f64>>,
     step: usize,
 }
@@ -95,7 +96,9 @@ impl PyPlanner {
         self.planner
             .reset(&episode)
             .map_err(|err| PyRuntimeError::new_err(format!("planner reset: {err}")))?;
-        (self.goal, self.fitted, self.chain, self.step) = (goal, Some(start), Vec::new(), 0);
+        let mut sim = Simulator::new(self.task.model()).map_err(errors::dynamics)?;
+        sim.restore(&start).map_err(errors::dynamics)?;
+        (self.goal, self.fitted, self.chain, self.step) = (goal, Some(sim), Vec::new(), 0);
         Ok(())
     }
 
@@ -109,7 +112,7 @@ impl PyPlanner {
         keypoints: PyArrayLike2<'py, f64, AllowTypeChange>,
         gripper: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let Some(previous) = &self.fitted else {
+        let Some(sim) = self.fitted.as_mut() else {
             return Err(PyRuntimeError::new_err("call reset(goal) before plan"));
         };
         let k = self.task.model().num_keypoints();
@@ -124,10 +127,11 @@ impl PyPlanner {
             )));
         }
         let stacked = keypoints.to_vec()?;
-        let (state, fit) = self
-            .task
-            .fit_state(&stacked, gripper, Some(previous))
-            .map_err(errors::task)?;
+        // One simulator across the episode: each fit starts from the previous one.
+        let fit = sim
+            .fit_keypoints(&stacked, gripper)
+            .map_err(errors::dynamics)?;
+        let state = sim.state();
         let observation = Observation {
             keypoints: stacked
                 .chunks_exact(3)
@@ -142,7 +146,6 @@ impl PyPlanner {
                 PyRuntimeError::new_err(format!("planner at step {}: {err}", self.step))
             })?;
         self.step += 1;
-        self.fitted = Some(state);
         let generated = planned.generation.is_some();
         if let Some(generation) = planned.generation {
             self.chain = generation.chain;
