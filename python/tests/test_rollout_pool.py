@@ -80,6 +80,10 @@ def test_bad_input_is_one_clear_error(rope_xml, tmp_path):
     broken.write_text("<mujoco><worldbody><body name='gripper'>")
     with pytest.raises(ValueError, match="broken.xml"):
         subdiff.RolloutPool(str(broken))
+    with pytest.raises(ValueError, match="broken.xml"):
+        subdiff.RolloutPool(broken)  # an os.PathLike is always a path
+    with pytest.raises(ValueError, match="no-such-dir/<model>.xml"):
+        subdiff.RolloutPool(str(tmp_path / "no-such-dir" / "<model>.xml"))  # a path with a '<'
     with pytest.raises(ValueError, match="gripper"):
         subdiff.RolloutPool("<mujoco><worldbody/></mujoco>")
 

@@ -1,6 +1,6 @@
 //! `subdiff.RolloutPool`: K control sequences from one MuJoCo state, simulated in parallel.
 
-use std::path::Path;
+use std::path::PathBuf;
 
 use numpy::{
     AllowTypeChange, PyArray, PyArray4, PyArrayLike1, PyArrayLike3, PyArrayMethods,
@@ -15,7 +15,8 @@ use crate::errors;
 /// A pool of MuJoCo workers over one model.
 ///
 /// `RolloutPool(model_xml, threads=0, substeps=10, max_delta=0.02)`: `model_xml` is an MJCF
-/// file's path or the MJCF text itself (text when it contains a `<`); the model needs a mocap
+/// file's path (a `str` or any `os.PathLike`) or the MJCF text itself (a `str` whose first
+/// non-blank character is `<`, as every XML document's is); the model needs a mocap
 /// body `gripper` and keypoint sites `k0`, `k1`, …. `threads=0` takes one per core. A control
 /// is a gripper displacement in metres over one control step of `substeps` physics steps,
 /// scaled down to at most `max_delta` long, as the simulator applies it.
@@ -28,15 +29,19 @@ pub struct PyRolloutPool {
 impl PyRolloutPool {
     #[new]
     #[pyo3(signature = (model_xml, threads = 0, substeps = 10, max_delta = 0.02))]
-    fn new(model_xml: &str, threads: usize, substeps: usize, max_delta: f64) -> PyResult<Self> {
+    fn new(
+        model_xml: &Bound<'_, PyAny>,
+        threads: usize,
+        substeps: usize,
+        max_delta: f64,
+    ) -> PyResult<Self> {
         let control = ControlConfig {
             substeps,
             max_delta,
         };
-        let model = if model_xml.contains('<') {
-            Model::from_xml_str(model_xml, control)
-        } else {
-            Model::from_xml_path(Path::new(model_xml), control)
+        let model = match model_xml.extract::<String>() {
+            Ok(text) if text.trim_start().starts_with('<') => Model::from_xml_str(&text, control),
+            _ => Model::from_xml_path(&model_xml.extract::<PathBuf>()?, control),
         }
         .map_err(errors::dynamics)?;
         let pool = RolloutPool::new(&model, threads).map_err(errors::dynamics)?;
