@@ -110,6 +110,12 @@ impl std::fmt::Display for ObstacleSummary {
     }
 }
 
+/// How many episodes each seed has in an evaluation's records, which eval orders seed by seed
+/// (every pair of the first seed, then of the next).
+pub fn pairs_per_seed(episodes: usize, seeds: usize) -> usize {
+    (episodes / seeds.max(1)).max(1)
+}
+
 /// Writes the three files into `out` (created if needed), each atomically. `records` holds,
 /// for each seed of `seeds` in turn, one episode per pair (in the same pair order), and
 /// `obstacles` each one's measures against its obstacles (or is empty); the CSV and the plot
@@ -131,7 +137,7 @@ pub fn write(
         all.len()
     );
     std::fs::create_dir_all(out)?;
-    let per_pair = (all.len() / seeds.len().max(1)).max(1);
+    let per_pair = pairs_per_seed(all.len(), seeds.len());
     let per_seed: Vec<&[EpisodeRecord]> = all.chunks(per_pair).collect();
     let records = per_seed[0];
     let score =

@@ -13,7 +13,7 @@ use serde::Serialize;
 use subdiff_sdf::{Scene, Shape};
 use subdiff_tasks::{EpisodeRecord, Task};
 
-use crate::report::atomic_write;
+use crate::report::{atomic_write, pairs_per_seed};
 
 /// The page's markup, style and script; `/*DATA*/` stands for the run's JSON.
 const TEMPLATE: &str = include_str!("report_page.html");
@@ -110,12 +110,17 @@ pub fn write(
     obstacles: &[&Scene],
 ) -> Result<()> {
     anyhow::ensure!(records.len() == obstacles.len(), "one scene per episode");
-    let per_seed = (records.len() / seeds.len().max(1)).max(1);
+    let per_seed = pairs_per_seed(records.len(), seeds.len());
     let episodes = records
-        .iter()
-        .zip(obstacles)
-        .enumerate()
-        .map(|(i, (record, scene))| view(record, seeds[(i / per_seed).min(seeds.len() - 1)], scene))
+        .chunks(per_seed)
+        .zip(obstacles.chunks(per_seed))
+        .zip(seeds)
+        .flat_map(|((records, scenes), &seed)| {
+            records
+                .iter()
+                .zip(scenes)
+                .map(move |(record, scene)| view(record, seed, scene))
+        })
         .collect();
     let page = Page {
         task: task.name(),

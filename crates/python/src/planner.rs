@@ -83,21 +83,20 @@ impl PyPlanner {
             )));
         }
         let goal = goal.to_vec()?;
-        let (start, scene) = self.task.reset(seed).map_err(errors::task)?;
+        // The seed's scene, kept for the episode's fits: each starts from the previous one.
+        let sim = self.task.start(seed).map_err(errors::task)?;
         let episode = Episode {
             name: "python".into(),
             seed,
-            start: start.clone(),
+            start: sim.state(),
             goal: goal.clone(),
-            scene,
+            scene: sim.scene().map_err(errors::dynamics)?,
             limit: self.task.episode_limit(),
             goal_path: Vec::new(),
         };
         self.planner
             .reset(&episode)
             .map_err(|err| PyRuntimeError::new_err(format!("planner reset: {err}")))?;
-        let mut sim = Simulator::new(self.task.model()).map_err(errors::dynamics)?;
-        sim.restore(&start).map_err(errors::dynamics)?;
         (self.goal, self.fitted, self.chain, self.step) = (goal, Some(sim), Vec::new(), 0);
         Ok(())
     }
