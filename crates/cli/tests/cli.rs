@@ -834,6 +834,7 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
         "notebook/authored/decision-diffuser/seed0.csv",
         "notebook/authored/fixed-horizon/seed0.csv",
         "notebook/authored/no-coarse-to-fine/seed0.csv",
+        "notebook/authored/receding-horizon/seed0.csv",
     ] {
         assert!(quick.join(row).exists(), "{row}");
     }
