@@ -5,6 +5,7 @@
 
 mod apt;
 mod browser;
+mod levels;
 mod mujoco;
 mod python;
 
@@ -18,16 +19,21 @@ cargo xtask <command> [args...]
 
 Commands of the workspace:
   setup             fetch MuJoCo 3.17.0 into .mujoco/lib (idempotent)
-  test [args]       setup, then `cargo test --workspace [args]`; without args, then pytest
-                    and report-check
+  test [args]       setup, then `cargo test --workspace [args]`; without args, on a CPU with
+                    AVX-512 the same again on the AVX2 level (--no-avx512), then pytest and
+                    report-check
+  test --no-avx512 [args]
+                    `cargo test --workspace [args]` built without gemm's AVX-512 kernels
+                    (in target/no-avx512): the AVX2 level on any CPU
   pytest [args]     the Python package's tests: `pip install ./python[test]` into
                     target/python/venv, then `pytest python/tests [args]` there
   report-check [--screenshot FILE]
                     a short eval's report.html in headless Chromium (DevTools): no console
                     error at two steps set through the URL fragment, different drawings
   bench [args]      setup, then every criterion benchmark (`cargo bench --workspace [args]`),
-                    then the Python peers (mujoco.rollout, PyTorch, pytorch_mppi); prints the side-by-side
-                    tables
+                    then the Python peers (mujoco.rollout, PyTorch, pytorch_mppi); prints the CPU
+                    and the kernel level, then the side-by-side tables; with --no-avx512 both
+                    sides on the AVX2 level (PyTorch through ATEN_CPU_CAPABILITY=avx2)
   help              this text
 
 Commands of the `subdiff` binary (setup, then its release build; `cargo xtask <command>
@@ -95,9 +101,31 @@ fn run() -> Result<ExitStatus> {
         "setup" => mujoco::setup(&root).map(|()| ExitStatus::default()),
         "test" => {
             mujoco::setup(&root)?;
+            let (capped, rest) = levels::take_flag(&rest, levels::NO_AVX512);
+            if capped {
+                println!("test: matrix products on {}", levels::level(true));
+                return levels::cargo_capped(&root, &["test", "--workspace"], &rest);
+            }
+            println!("test: matrix products on {}", levels::level(false));
             let status = cargo(&root, &["test", "--workspace"], &rest)?;
             if !status.success() || !rest.is_empty() {
                 return Ok(status);
+            }
+            // Trained bits differ between levels: every test runs on each level this CPU has.
+            if levels::cpu_has_avx512() {
+                println!(
+                    "test: again on {}, built without AVX-512",
+                    levels::level(true)
+                );
+                let status = levels::cargo_capped(&root, &["test", "--workspace"], &[])?;
+                if !status.success() {
+                    return Ok(status);
+                }
+            } else {
+                println!(
+                    "test: this CPU has no AVX-512, so {} is its only level and the tests ran on it",
+                    levels::level(false)
+                );
             }
             let status = python::test(&root, &[])?;
             if !status.success() {
@@ -115,11 +143,23 @@ fn run() -> Result<ExitStatus> {
         }
         "bench" => {
             mujoco::setup(&root)?;
-            let status = cargo(&root, &["bench", "--workspace"], &rest)?;
+            let (capped, rest) = levels::take_flag(&rest, levels::NO_AVX512);
+            println!(
+                "bench: {}; matrix products on {}",
+                levels::cpu_model(),
+                levels::level(capped)
+            );
+            let (status, target) = if capped {
+                let status = levels::cargo_capped(&root, &["bench", "--workspace"], &rest)?;
+                (status, levels::capped_target(&root))
+            } else {
+                let status = cargo(&root, &["bench", "--workspace"], &rest)?;
+                (status, root.join("target"))
+            };
             if !status.success() {
                 return Ok(status);
             }
-            peers(&root)
+            peers(&root, &target.join("criterion"), capped)
         }
         command if SUBDIFF_COMMANDS.contains(&command) => {
             mujoco::setup(&root)?;
@@ -154,13 +194,20 @@ fn subdiff(root: &Path, command: &str, args: &[String]) -> Result<ExitStatus> {
 }
 
 /// Runs the Python peers of the benchmarks (MuJoCo's rollout, PyTorch's train step,
-/// pytorch_mppi's MPPI command), each printing its side-by-side table.
-fn peers(root: &Path) -> Result<ExitStatus> {
+/// pytorch_mppi's MPPI command), each printing its side-by-side table against the criterion
+/// results in `criterion`; `capped`: PyTorch capped at AVX2 too.
+fn peers(root: &Path, criterion: &Path, capped: bool) -> Result<ExitStatus> {
     let script = root.join("benches").join("peer").join("run.sh");
     for peer in ["rollout", "unet_train", "python_mppi"] {
-        let status = Command::new("bash")
+        let mut command = Command::new("bash");
+        if capped {
+            command.env("ATEN_CPU_CAPABILITY", "avx2");
+        }
+        let status = command
             .arg(&script)
             .arg(peer)
+            .arg("--criterion")
+            .arg(criterion)
             .current_dir(root)
             .status()
             .with_context(|| format!("cannot run {}", script.display()))?;

@@ -4,8 +4,11 @@
 //!
 //! The key is the SHA-256 of: the results format, the method, the full planner config, the
 //! content hash of each checkpoint the method loads, the task model's fingerprint, the pair
-//! (scripts and goal), the seed and the episode length. The thread count is not in it: an
-//! episode is the same bits at any thread count.
+//! (scripts and goal), the seed, the episode length and the SIMD level of the matrix products
+//! ([`KernelLevel`]). The thread count is not in it: an episode is the same bits at any thread
+//! count, on one level. Every episode kept before the level entered the key was made at
+//! `x86-64-v4` (the Xeon of docs/results.md), so that level alone is left out of the key's
+//! text: those episodes keep their keys, and a machine at another level runs its own.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -13,6 +16,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
+use subdiff_nn::KernelLevel;
 use subdiff_planner::{Method, PlannerConfig};
 use subdiff_tasks::{EpisodeRecord, Task, TestPair};
 
@@ -30,13 +34,29 @@ struct Common {
     /// Checkpoint content hashes by folder name (`diffuser`, `reachability`).
     models: BTreeMap<String, String>,
     model: String,
+    #[serde(skip_serializing_if = "keyed_before_levels")]
+    kernels: KernelLevel,
 }
 
-/// One kept episode's file: its key, then its record (owned when read, borrowed when written).
+/// Whether `level` is the one every episode kept before levels entered the key was made at.
+fn keyed_before_levels(level: &KernelLevel) -> bool {
+    *level == level_before_levels()
+}
+
+/// One kept episode's file: its key, the kernel level that made it (also in the key; files
+/// kept before it was recorded were made at `x86-64-v4`), then its record (owned when read,
+/// borrowed when written).
 #[derive(Serialize, Deserialize)]
 struct Kept<R> {
     key: String,
+    #[serde(default = "level_before_levels")]
+    kernels: KernelLevel,
     record: R,
+}
+
+/// The level every episode kept before levels were recorded was made at.
+fn level_before_levels() -> KernelLevel {
+    KernelLevel::X86V4
 }
 
 /// Where one episode is kept.
@@ -77,6 +97,7 @@ impl Keeper {
                 config: config.clone(),
                 models,
                 model: task.model().fingerprint(),
+                kernels: KernelLevel::detect(),
             },
         })
     }
@@ -121,6 +142,7 @@ impl Keeper {
     pub fn keep(&self, slot: &Slot, record: &EpisodeRecord) -> Result<()> {
         let kept = Kept {
             key: slot.key.clone(),
+            kernels: self.common.kernels,
             record,
         };
         report::atomic_write(&self.path(&slot.stem, "json"), &serde_json::to_vec(&kept)?)?;
@@ -134,5 +156,37 @@ impl Keeper {
 
     fn path(&self, stem: &str, extension: &str) -> PathBuf {
         self.dir.join(format!("{stem}.{extension}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn common(kernels: KernelLevel) -> String {
+        let common = Common {
+            format: RESULTS_FORMAT,
+            method: "mppi".into(),
+            config: PlannerConfig::default(),
+            models: BTreeMap::new(),
+            model: "fingerprint".into(),
+            kernels,
+        };
+        serde_json::to_string(&common).unwrap()
+    }
+
+    #[test]
+    fn the_level_is_in_the_key_but_at_the_level_of_every_older_key() {
+        // At x86-64-v4 the key's text is what it was before levels: older keys still match.
+        let v4 = common(KernelLevel::X86V4);
+        assert!(!v4.contains("kernels"), "{v4}");
+        assert!(v4.ends_with(r#""model":"fingerprint"}"#), "{v4}");
+        let v3 = common(KernelLevel::X86V3);
+        assert!(v3.contains(r#""kernels":"x86-64-v3""#), "{v3}");
+        assert_ne!(common(KernelLevel::Scalar), v3);
+
+        // A kept file from before levels were recorded reads as made at x86-64-v4.
+        let old: Kept<u32> = serde_json::from_str(r#"{"key":"ab","record":7}"#).unwrap();
+        assert_eq!((old.kernels, old.record), (KernelLevel::X86V4, 7));
     }
 }

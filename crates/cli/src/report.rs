@@ -7,6 +7,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use plotters::prelude::*;
 use serde::Serialize;
+use subdiff_nn::KernelLevel;
 use subdiff_tasks::metric::mean_std;
 use subdiff_tasks::{EpisodeRecord, ObstacleMeasures};
 
@@ -42,6 +43,9 @@ struct PairResult<'a> {
 struct Results<'a> {
     task: &'a str,
     method: &'a str,
+    /// The SIMD level of the matrix products that made the episodes: results reproduce bit
+    /// for bit on one level (docs/reliability.md).
+    kernels: KernelLevel,
     /// Mean and std over the pairs of their per-pair mean over seeds (Table 1's numbers).
     mean_cm: f64,
     std_cm: f64,
@@ -185,6 +189,7 @@ pub fn write(
     let results = Results {
         task,
         method,
+        kernels: KernelLevel::detect(),
         mean_cm,
         std_cm,
         seeds,

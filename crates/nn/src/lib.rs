@@ -14,6 +14,7 @@
 //!   convolution, linear, GroupNorm, Mish), for networks run as one op outside the graph;
 //! - [`conv1d`]: a 1-D convolution with correct kernel gradients for batches (candle 0.11's
 //!   CPU `conv1d` gets them wrong when the batch has more than one chain);
+//! - [`KernelLevel`]: the SIMD level the matrix products run on, which decides the last bits;
 //! - [`conv3d`]: a 3-D convolution with any stride and zero padding, with its backward pass
 //!   (candle 0.11 has none), for encoders of voxel grids.
 //!
@@ -51,6 +52,7 @@ mod mlp;
 mod norm;
 mod normalizer;
 mod params;
+mod simd;
 mod training;
 
 pub use activation::mish;
@@ -63,4 +65,5 @@ pub use mlp::Mlp;
 pub use norm::group_norm;
 pub use normalizer::Normalizer;
 pub use params::Params;
+pub use simd::KernelLevel;
 pub use training::Training;

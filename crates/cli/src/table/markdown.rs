@@ -1,12 +1,13 @@
 //! `table.md` and one chart per test set (`table-<set>.png`), rebuilt from every row in the
-//! rows' folder whose key is today's (rows of another config, model or episode length are
-//! counted as stale and left out).
+//! rows' folder whose key is today's (rows of another config, model, episode length or kernel
+//! level are counted as stale and left out).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use plotters::prelude::*;
+use subdiff_nn::KernelLevel;
 use subdiff_tasks::task_by_name;
 
 use super::Setting;
@@ -65,7 +66,9 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
     let units = Unit::all(&setting.out)?;
     // (set, task) → method → its cell.
     let mut cells: BTreeMap<(String, String), Vec<Cell>> = BTreeMap::new();
-    let mut stale = 0;
+    let level = KernelLevel::detect();
+    // Stale rows: of another config, model or episode length; of another kernel level.
+    let (mut stale, mut other_level) = (0, BTreeMap::<KernelLevel, usize>::new());
     for unit in &units {
         let task = task_by_name(&unit.task)?;
         let pairs = setting.pairs(task.as_ref(), &unit.set)?;
@@ -101,15 +104,20 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
             cell.successes.extend(row.and_then(|r| r.success));
             cell.diverged += usize::from(row.is_some_and(|r| r.diverged));
         }
-        stale += stored
-            .iter()
-            .filter(|r| {
-                !(pairs.pairs.iter().zip(&keys))
-                    .any(|(pair, key)| pair.name == r.pair && *key == r.key)
-            })
-            .count();
+        for row in stored.iter().filter(|r| {
+            !(pairs.pairs.iter().zip(&keys)).any(|(pair, key)| pair.name == r.pair && *key == r.key)
+        }) {
+            match row.kernels == level {
+                true => stale += 1,
+                false => *other_level.entry(row.kernels).or_default() += 1,
+            }
+        }
     }
     let mut text = String::from(HEAD);
+    text += &format!(
+        "\nEvery row shown was made with the matrix products on {level}: a row counts only on \
+         the kernel level that made it (docs/reliability.md, \"What reproduces\").\n"
+    );
     if cells.is_empty() {
         text += "\nNo rows yet.\n";
     }
@@ -185,6 +193,12 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
         text += &format!(
             "\n{stale} rows are stale (another config, model or episode length) and left out: \
              `cargo xtask table` with the same options reruns them.\n"
+        );
+    }
+    for (other, rows) in &other_level {
+        text += &format!(
+            "\n{rows} rows were made on {other}, not this machine's level, and are left out: \
+             `cargo xtask table` with the same options makes this level's own.\n"
         );
     }
     let path = setting.out.join("table.md");

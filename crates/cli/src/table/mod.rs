@@ -12,6 +12,7 @@ mod stats;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
+use subdiff_nn::KernelLevel;
 use subdiff_tasks::{Task, TestSet, task_by_name};
 
 use crate::episodes::{self, Episodes};
@@ -339,6 +340,7 @@ fn run_unit(
             final_distance_cm: *record.distances_cm.last().unwrap_or(&f64::NAN),
             success: record.outcome.as_ref().map(|o| o.success()),
             diverged: record.diverged.is_some(),
+            kernels: KernelLevel::detect(),
             key,
         };
         stored.retain(|r| r.pair != row.pair);

@@ -6,15 +6,17 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 
+use subdiff_nn::KernelLevel;
+
 use super::entries::Entry;
 use crate::report::atomic_write;
 
 /// The header of every row file.
-const HEADER: &str = "pair,min_distance_cm,final_distance_cm,success,diverged,key";
+const HEADER: &str = "pair,min_distance_cm,final_distance_cm,success,diverged,kernels,key";
 
-/// The header of row files written before the `diverged` column (read as never diverged),
-/// so rows from older checkouts still merge.
-const HEADER_WITHOUT_DIVERGED: &str = "pair,min_distance_cm,final_distance_cm,success,key";
+/// Columns that row files from older checkouts lack, and the value each such row reads as:
+/// never diverged, and made at `x86-64-v4` (every row before the column was).
+const ADDED_COLUMNS: [(&str, &str); 2] = [("diverged", "false"), ("kernels", "x86-64-v4")];
 
 /// One episode's row.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,6 +31,8 @@ pub struct Row {
     pub success: Option<bool>,
     /// Whether a command drove the simulation to diverge, ending the episode early.
     pub diverged: bool,
+    /// The SIMD level of the matrix products that made it (also in its key).
+    pub kernels: KernelLevel,
     /// The key of all that decides the episode ([`crate::kept`]): a row whose key is not
     /// today's is stale.
     pub key: String,
@@ -122,35 +126,59 @@ pub fn read(path: &Path) -> Result<Vec<Row>> {
         Err(err) => return Err(err).with_context(|| format!("reading {}", path.display())),
     };
     let mut lines = text.lines();
-    let with_diverged = match lines.next() {
-        Some(HEADER) => true,
-        Some(HEADER_WITHOUT_DIVERGED) => false,
-        _ => bail!(
+    let columns = lines.next().and_then(columns).with_context(|| {
+        format!(
             "{}: not a row file (its header is not `{HEADER}`)",
             path.display()
-        ),
-    };
+        )
+    })?;
     lines
         .enumerate()
         .map(|(i, line)| {
-            parse(line, with_diverged)
+            parse(line, &columns)
                 .with_context(|| format!("{}, line {}: `{line}`", path.display(), i + 2))
         })
         .collect()
 }
 
-fn parse(line: &str, with_diverged: bool) -> Result<Row> {
+/// For each of [`HEADER`]'s columns, where `header` has it (none: an added column it lacks);
+/// none unless `header` is today's or an older one.
+fn columns(header: &str) -> Option<Vec<Option<usize>>> {
+    let names: Vec<&str> = header.split(',').collect();
+    let columns: Vec<Option<usize>> = HEADER
+        .split(',')
+        .map(|column| names.iter().position(|&name| name == column))
+        .collect();
+    let lacking_only_added = HEADER.split(',').zip(&columns).all(|(column, at)| {
+        at.is_some() || ADDED_COLUMNS.iter().any(|(added, _)| *added == column)
+    });
+    let nothing_else = names.len() == columns.iter().flatten().count();
+    (lacking_only_added && nothing_else).then_some(columns)
+}
+
+fn parse(line: &str, columns: &[Option<usize>]) -> Result<Row> {
     let fields: Vec<&str> = line.split(',').collect();
-    let (pair, min, last, success, diverged, key) = match (with_diverged, &fields[..]) {
-        (true, &[pair, min, last, success, diverged, key]) => {
-            (pair, min, last, success, diverged, key)
+    let expected = columns.iter().flatten().count();
+    anyhow::ensure!(
+        fields.len() == expected,
+        "{} fields, not {expected}",
+        fields.len()
+    );
+    let field = |column: &str| -> &str {
+        let at = HEADER
+            .split(',')
+            .position(|c| c == column)
+            .expect("a column of HEADER");
+        match columns[at] {
+            Some(i) => fields[i],
+            None => {
+                ADDED_COLUMNS
+                    .iter()
+                    .find(|(c, _)| *c == column)
+                    .expect("an added column")
+                    .1
+            }
         }
-        (false, &[pair, min, last, success, key]) => (pair, min, last, success, "false", key),
-        _ => bail!(
-            "{} fields, not {}",
-            fields.len(),
-            if with_diverged { 6 } else { 5 }
-        ),
     };
     let number = |text: &str| -> Result<f64> {
         let value: f64 = text
@@ -159,24 +187,25 @@ fn parse(line: &str, with_diverged: bool) -> Result<Row> {
         anyhow::ensure!(value.is_finite(), "`{text}` is not finite");
         Ok(value)
     };
-    let success = match success {
+    let success = match field("success") {
         "" => None,
         "true" => Some(true),
         "false" => Some(false),
         other => bail!("success `{other}` is not true, false or empty"),
     };
-    let diverged = match diverged {
+    let diverged = match field("diverged") {
         "true" => true,
         "false" => false,
         other => bail!("diverged `{other}` is not true or false"),
     };
     Ok(Row {
-        pair: pair.to_string(),
-        min_distance_cm: number(min)?,
-        final_distance_cm: number(last)?,
+        pair: field("pair").to_string(),
+        min_distance_cm: number(field("min_distance_cm"))?,
+        final_distance_cm: number(field("final_distance_cm"))?,
         success,
         diverged,
-        key: key.to_string(),
+        kernels: field("kernels").parse().map_err(anyhow::Error::msg)?,
+        key: field("key").to_string(),
     })
 }
 
@@ -195,8 +224,13 @@ pub fn write(path: &Path, rows: &[Row]) -> Result<()> {
         );
         let success = row.success.map_or(String::new(), |s| s.to_string());
         text += &format!(
-            "{},{},{},{success},{},{}\n",
-            row.pair, row.min_distance_cm, row.final_distance_cm, row.diverged, row.key
+            "{},{},{},{success},{},{},{}\n",
+            row.pair,
+            row.min_distance_cm,
+            row.final_distance_cm,
+            row.diverged,
+            row.kernels.name(),
+            row.key
         );
     }
     atomic_write(path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
@@ -223,6 +257,7 @@ mod tests {
                 final_distance_cm: 1.0 / 3.0,
                 success: None,
                 diverged: false,
+                kernels: KernelLevel::X86V3,
                 key: "ab12".into(),
             },
             Row {
@@ -231,6 +266,7 @@ mod tests {
                 final_distance_cm: 8.5,
                 success: Some(false),
                 diverged: true,
+                kernels: KernelLevel::X86V4,
                 key: "cd34".into(),
             },
         ];
@@ -239,17 +275,46 @@ mod tests {
         assert_eq!(Unit::all(dir.path()).unwrap(), [unit]);
         assert!(read(&dir.path().join("missing.csv")).unwrap().is_empty());
 
-        // Rows written before the `diverged` column read as never diverged.
+        // Rows written before the `diverged` column read as never diverged, and rows written
+        // before the `kernels` column as made at x86-64-v4.
+        for header in [
+            "pair,min_distance_cm,final_distance_cm,success,key",
+            "pair,min_distance_cm,final_distance_cm,success,diverged,key",
+        ] {
+            let line = if header.contains("diverged") {
+                "hairpin,7,8.5,false,false,cd34"
+            } else {
+                "hairpin,7,8.5,false,cd34"
+            };
+            std::fs::write(&path, format!("{header}\n{line}\n")).unwrap();
+            let old = read(&path).unwrap();
+            assert_eq!(old.len(), 1);
+            assert!(!old[0].diverged && old[0].success == Some(false) && old[0].key == "cd34");
+            assert_eq!(old[0].kernels, KernelLevel::X86V4);
+        }
+
+        // A header of unknown columns, or missing one that was always there, is refused.
+        for header in [
+            "pair,min_distance_cm,final_distance_cm,success,key,extra",
+            "pair,min_distance_cm,success,key",
+        ] {
+            std::fs::write(&path, format!("{header}\n")).unwrap();
+            let message = format!("{:#}", read(&path).unwrap_err());
+            assert!(message.contains("not a row file"), "{message}");
+        }
+
+        std::fs::write(&path, format!("{HEADER}\ncircle,1.0,2.0,,false,avx9,ab\n")).unwrap();
+        let message = format!("{:#}", read(&path).unwrap_err());
+        assert!(
+            message.contains("`avx9` is not a kernel level"),
+            "{message}"
+        );
+
         std::fs::write(
             &path,
-            format!("{HEADER_WITHOUT_DIVERGED}\nhairpin,7,8.5,false,cd34\n"),
+            format!("{HEADER}\ncircle,1.0,NaN,,false,x86-64-v3,ab\n"),
         )
         .unwrap();
-        let old = read(&path).unwrap();
-        assert_eq!(old.len(), 1);
-        assert!(!old[0].diverged && old[0].success == Some(false) && old[0].key == "cd34");
-
-        std::fs::write(&path, format!("{HEADER}\ncircle,1.0,NaN,,false,ab\n")).unwrap();
         let message = format!("{:#}", read(&path).unwrap_err());
         assert!(
             message.contains("seed2.csv, line 2") && message.contains("not finite"),
