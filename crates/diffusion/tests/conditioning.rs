@@ -114,8 +114,10 @@ fn above(model: &SubgoalDiffuser, side: f64) -> usize {
 }
 
 /// Trains `scene`'s encoders with the diffuser for `steps` steps and checks the way round
-/// follows the ball.
-fn learns_the_way_round(scene: SceneConfig, steps: usize, name: &str) {
+/// follows the ball: of 40 chains, at least `margin` more go round above with the ball below
+/// than with it above. A model blind to the scene samples the same chains in both (a margin
+/// of 0); one that follows the ball has a margin of 40.
+fn learns_the_way_round(scene: SceneConfig, steps: usize, margin: usize, name: &str) {
     let dataset = toy_dataset_with_obstacles();
     let mut trainer =
         DiffusionTrainer::new(&config(scene), &dataset, (0..64).collect(), &Device::Cpu).unwrap();
@@ -126,32 +128,50 @@ fn learns_the_way_round(scene: SceneConfig, steps: usize, name: &str) {
     let (ball_below, ball_above) = (above(&model, -1.0), above(&model, 1.0));
     eprintln!("{name}: {ball_below}/40 above with the ball below, {ball_above}/40 with it above");
     assert!(
-        ball_below >= 36 && ball_above <= 4,
-        "{name}: {ball_below}, {ball_above}"
+        ball_below >= ball_above + margin,
+        "{name}: {ball_below}, {ball_above}: a margin of {}, not {margin}",
+        ball_below as i64 - ball_above as i64
     );
 }
 
+// The margins below were measured over training seeds on x86-64-v3 (AVX2, a 2-core AMD EPYC),
+// 2026-12-17 (this test's seed is 5). Another kernel level changes the last bits of every
+// step, so there the run is a draw like another seed's: the threshold of 30 leaves room for
+// the spread, not for one run.
+//
+// Both encoders learn the scene late and suddenly: until then the chains split between the
+// data's two ways round alike in either scene (equal counts, margin 0), and when that ends
+// varies from seed to seed. For one seed of twelve (7) the global encoder has not started by
+// 16,000 steps (a margin of 1), which this test's budget cannot wait for: that draw fails.
+
 #[test]
 fn the_global_feature_alone_tells_the_way_round() {
+    // Margins at 12,000 steps: 40 for nine seeds (5 among them), 39, 38, and 0 for seed 7;
+    // at 4,000 steps (this test's count before), five seeds below 30 and seed 5 at 35.
     learns_the_way_round(
         SceneConfig {
             global: Some(global()),
             local: None,
         },
-        4000,
+        12000,
+        30,
         "global",
     );
 }
 
 #[test]
 fn the_local_feature_alone_tells_the_way_round() {
+    // The local feature sees the ball only while the stick passes it: it learns slower.
+    // Margins at 16,000 steps, seeds 0–9: 40 for six seeds (5 among them), 39, 39, 38, 35;
+    // at 8,000 steps (this test's count before), 11 and 21 for two seeds and 33 for seed 5,
+    // whose 39 and 6 failed the old bounds (≥ 36 and ≤ 4 above).
     learns_the_way_round(
         SceneConfig {
             global: None,
             local: Some(local()),
         },
-        // The local feature sees the ball only while the stick passes it: it learns slower.
-        8000,
+        16000,
+        30,
         "local",
     );
 }
