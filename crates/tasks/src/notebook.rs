@@ -227,9 +227,19 @@ impl Task for NotebookTask {
         })
     }
 
-    /// Fifty pairs by [`statistics_pair`]'s rules.
+    /// Fifty pairs by [`random_pair`]'s rules, seeds from 8000 (`random-i`).
     fn generate_statistics_pairs(&self) -> Result<Vec<TestPair>> {
-        (0..50).map(|i| statistics_pair(self, i)).collect()
+        (0..50)
+            .map(|i| random_pair(self, format!("random-{i}"), 8000 + 10 * i as u64))
+            .collect()
+    }
+
+    /// Ten pairs by the 50 pairs' rules ([`random_pair`]) with seeds from 8600
+    /// (`validation-i`), past the 50 pairs' last candidate (8509): for choosing settings.
+    fn generate_validation_pairs(&self) -> Result<Vec<TestPair>> {
+        (0..10)
+            .map(|i| random_pair(self, format!("validation-{i}"), 8600 + 10 * i as u64))
+            .collect()
     }
 
     /// Ten pairs by [`obstacle_pair`]'s rules (the test set: seeds from 3000; the validation
@@ -544,8 +554,9 @@ fn lay_and_close(grip: [f64; 3], laying: &Laying, rng: &mut ChaCha8Rng) -> Vec<[
     waypoints
 }
 
-/// The statistics pairs' rules (`notebook-50.toml`), written before any method ran on them.
-/// Candidate k of pair i (seed s = 8000 + 10 i + k, k = 0, 1, …, at most 20):
+/// The random pairs' rules (`notebook-50.toml`, seeds from 8000; `notebook-validation.toml`,
+/// from 8600), written before any method ran on them. Candidate k of the pair whose seeds start
+/// at `first` (seed s = `first` + k, k = 0, 1, …, at most 20):
 /// - the obstacles: the seed's placement, as the plain pairs' ([`Task::start`]);
 /// - the start: a drag on the floor to (−0.14 + a, b, 0.01), a and b uniform in ±0.12 m (the
 ///   plain pairs': ±0.08), then 25 steps at rest;
@@ -556,10 +567,9 @@ fn lay_and_close(grip: [f64; 3], laying: &Laying, rng: &mut ChaCha8Rng) -> Vec<[
 /// - kept if the goal passes the task's three success checks and its start-to-goal distance
 ///   (stacked) lies in the plain pairs' range, 205 to 252 cm (205.8 to 251.7, rounded
 ///   outward); else candidate k + 1.
-fn statistics_pair(task: &NotebookTask, i: usize) -> Result<TestPair> {
-    let name = format!("random-{i}");
+fn random_pair(task: &NotebookTask, name: String, first: u64) -> Result<TestPair> {
     for k in 0..20 {
-        let seed = 8000 + 10 * i as u64 + k;
+        let seed = first + k;
         let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(104_729));
         let mut sim = task.start(seed)?;
         let start = drag_within(0.12, &mut rng);

@@ -1,5 +1,6 @@
-//! The 50-pair statistics sets: the stored files are their rules' output, at the authored
-//! pairs' start-to-goal distances, reached within the limit, and apart from every other set.
+//! The 50-pair statistics sets (and the notebook's validation set, by the same rules): the
+//! stored files are their rules' output, at the authored pairs' start-to-goal distances,
+//! reached within the limit, and apart from every other set.
 
 use subdiff_tasks::metric::distance_cm;
 use subdiff_tasks::{NotebookTask, RopeTask, Task, TestPair, TestSet};
@@ -62,5 +63,29 @@ fn the_statistics_sets_are_their_rules_output_at_the_authored_distances() {
         let mut names: Vec<&str> = stored.pairs.iter().map(|p| p.name.as_str()).collect();
         names.dedup();
         assert_eq!(names.len(), 50);
+    }
+}
+
+#[test]
+fn the_notebook_validation_set_is_the_fifty_pairs_rules_with_seeds_of_its_own() {
+    let task = NotebookTask::new().unwrap();
+    let stored = TestSet::read(task.validation_set_path(), &task).unwrap();
+    let generated = task.generate_validation_pairs().unwrap();
+    assert_eq!((stored.pairs.len(), generated.len()), (10, 10));
+    let fifty = TestSet::read(task.statistics_set_path(), &task).unwrap();
+    let authored = TestSet::read(task.test_set_path(), &task).unwrap();
+    for (i, (g, s)) in generated.iter().zip(&stored.pairs).enumerate() {
+        assert_eq!(
+            (&g.name, g.seed, &g.start, &g.goal_script),
+            (&s.name, s.seed, &s.start, &s.goal_script)
+        );
+        assert_eq!(s.name, format!("validation-{i}"));
+        assert!(distance_cm(&g.goal, &s.goal) < 1.0, "{}", g.name);
+        assert!((8600..8600 + 10 * 10).contains(&s.seed), "{}", s.name);
+        for other in fifty.pairs.iter().chain(&authored.pairs) {
+            assert_ne!(other.seed, s.seed, "{} and {}", s.name, other.name);
+        }
+        let d = distance(&task, s);
+        assert!((205.0..=252.0).contains(&d), "{}: {d:.1} cm", s.name);
     }
 }
