@@ -135,7 +135,8 @@ def main():
         ours = {name: criterion_seconds(args.criterion, f"unet_train/{name}/{threads}") for name in peer}
         print(f"\nAnchor net (batch {BATCH}, {CHANNELS} x {LENGTH}, {parameters:,} parameters), "
               f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__} "
-              f"({torch.get_num_threads()} threads), {time.strftime('%Y-%m-%d')}")
+              f"({torch.get_num_threads()} threads, kernels {torch.backends.cpu.get_cpu_capability()}), "
+              f"{time.strftime('%Y-%m-%d')}")
         print("| part | PyTorch | candle (ours) | ours / PyTorch |")
         print("|---|---|---|---|")
         parts = [("forward + loss", "forward", None), ("backward", "forward_backward", "forward"),

@@ -7,6 +7,19 @@ use std::process::{Command, ExitStatus};
 
 use anyhow::{Context, Result};
 
+/// The crates whose tests train, sample or run networks in closed loop, whose outcomes hang
+/// on trained bits: `cargo xtask test` runs them on each level. The others (MuJoCo, MPPI, the
+/// SDF, the file formats, the command line's bookkeeping) run no matrix product whose bits
+/// their outcomes depend on, and a second build of the whole workspace would cost CI about 32
+/// minutes of its 90.
+pub const NETWORK_CRATES: [&str; 5] = [
+    "subdiff-nn",
+    "subdiff-diffusion",
+    "subdiff-reachability",
+    "subdiff-baselines",
+    "subdiff-planner",
+];
+
 /// The flag of `test` and `bench` that runs them on the AVX2 level.
 pub const NO_AVX512: &str = "--no-avx512";
 

@@ -20,8 +20,8 @@ cargo xtask <command> [args...]
 Commands of the workspace:
   setup             fetch MuJoCo 3.17.0 into .mujoco/lib (idempotent)
   test [args]       setup, then `cargo test --workspace [args]`; without args, on a CPU with
-                    AVX-512 the same again on the AVX2 level (--no-avx512), then pytest and
-                    report-check
+                    AVX-512 the tests of the crates that run networks again on the AVX2 level
+                    (--no-avx512), then pytest and report-check
   test --no-avx512 [args]
                     `cargo test --workspace [args]` built without gemm's AVX-512 kernels
                     (in target/no-avx512): the AVX2 level on any CPU
@@ -50,6 +50,7 @@ Commands of the `subdiff` binary (setup, then its release build; `cargo xtask <c
   table             the paper's Table 1: methods × tasks × test sets × seeds (or a shard),
                     rows kept in results/table/, table.md rebuilt from them
   testset           regenerate a task's test pairs by simulation
+  account           where a method's notebook episodes end, from their kept records
 
 Paths given to a command resolve against the folder you run it from; default paths against
 the workspace (runs/ for outputs, assets/ for models, configs and test sets).
@@ -62,9 +63,9 @@ Environment:
 ";
 
 /// The `subdiff` binary's commands (run through its release build).
-const SUBDIFF_COMMANDS: [&str; 11] = [
+const SUBDIFF_COMMANDS: [&str; 12] = [
     "demo", "collect", "merge", "coverage", "train", "sample", "export", "migrate", "eval",
-    "table", "testset",
+    "table", "testset", "account",
 ];
 
 fn main() {
@@ -111,13 +112,19 @@ fn run() -> Result<ExitStatus> {
             if !status.success() || !rest.is_empty() {
                 return Ok(status);
             }
-            // Trained bits differ between levels: every test runs on each level this CPU has.
+            // Trained bits differ between levels: the crates whose tests train, sample or run
+            // networks in closed loop run on each level this CPU has.
             if levels::cpu_has_avx512() {
                 println!(
-                    "test: again on {}, built without AVX-512",
-                    levels::level(true)
+                    "test: again on {}, built without AVX-512: {}",
+                    levels::level(true),
+                    levels::NETWORK_CRATES.join(", ")
                 );
-                let status = levels::cargo_capped(&root, &["test", "--workspace"], &[])?;
+                let mut packages = vec!["test"];
+                for package in levels::NETWORK_CRATES {
+                    packages.extend(["--package", package]);
+                }
+                let status = levels::cargo_capped(&root, &packages, &[])?;
                 if !status.success() {
                     return Ok(status);
                 }

@@ -134,10 +134,10 @@ fn learns_the_way_round(scene: SceneConfig, steps: usize, margin: usize, name: &
     );
 }
 
-// The margins below were measured over training seeds on x86-64-v3 (AVX2, a 2-core AMD EPYC),
-// 2026-12-17 (this test's seed is 5). Another kernel level changes the last bits of every
-// step, so there the run is a draw like another seed's: the threshold of 30 leaves room for
-// the spread, not for one run.
+// The margins below were measured over training seeds on both kernel levels, 2026-12-17 and
+// 18 (this test's seed is 5): x86-64-v3 (AVX2, a 2-core AMD EPYC) and x86-64-v4 (AVX-512, a
+// 2-core Intel Xeon). A level changes the last bits of every step, so each level's run is a
+// draw like another seed's: the threshold of 30 leaves room for the spread, not for one run.
 //
 // Both encoders learn the scene late and suddenly: until then the chains split between the
 // data's two ways round alike in either scene (equal counts, margin 0), and when that ends
@@ -146,8 +146,9 @@ fn learns_the_way_round(scene: SceneConfig, steps: usize, margin: usize, name: &
 
 #[test]
 fn the_global_feature_alone_tells_the_way_round() {
-    // Margins at 12,000 steps: 40 for nine seeds (5 among them), 39, 38, and 0 for seed 7;
-    // at 4,000 steps (this test's count before), five seeds below 30 and seed 5 at 35.
+    // Margins at 12,000 steps: on x86-64-v3, seeds 0–11, 40 for nine (5 among them), 39, 38,
+    // and 0 for seed 7; on x86-64-v4, 40 for each of seeds 0–5. At 4,000 steps (this test's
+    // count before), on x86-64-v3, five seeds below 30 and seed 5 at 35.
     learns_the_way_round(
         SceneConfig {
             global: Some(global()),
@@ -162,9 +163,10 @@ fn the_global_feature_alone_tells_the_way_round() {
 #[test]
 fn the_local_feature_alone_tells_the_way_round() {
     // The local feature sees the ball only while the stick passes it: it learns slower.
-    // Margins at 16,000 steps, seeds 0–9: 40 for six seeds (5 among them), 39, 39, 38, 35;
-    // at 8,000 steps (this test's count before), 11 and 21 for two seeds and 33 for seed 5,
-    // whose 39 and 6 failed the old bounds (≥ 36 and ≤ 4 above).
+    // Margins at 16,000 steps: on x86-64-v3, seeds 0–9, 40 for six (5 among them), 39, 39,
+    // 38, 35; on x86-64-v4, 40 for each of seeds 0–5. At 8,000 steps (this test's count
+    // before), on x86-64-v3, 11 and 21 for two seeds and 33 for seed 5, whose 39 and 6 failed
+    // the old bounds (≥ 36 and ≤ 4 above).
     learns_the_way_round(
         SceneConfig {
             global: None,
