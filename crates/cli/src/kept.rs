@@ -159,6 +159,31 @@ impl Keeper {
     }
 }
 
+/// Every episode kept in `dir`, by file name (without `.json`), in name order, whatever its
+/// key: what a reader of past runs wants, not what a rerun may reuse.
+pub fn read_folder(dir: &Path) -> Result<Vec<(String, EpisodeRecord)>> {
+    let entries = std::fs::read_dir(dir)
+        .with_context(|| format!("reading kept episodes in {}", dir.display()))?;
+    let mut episodes = Vec::new();
+    for entry in entries {
+        let path = entry?.path();
+        if path.extension().is_none_or(|e| e != "json") {
+            continue;
+        }
+        let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+        let kept: Kept<EpisodeRecord> = serde_json::from_slice(&bytes)
+            .with_context(|| format!("{}: not a kept episode", path.display()))?;
+        let stem = path
+            .file_stem()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .into_owned();
+        episodes.push((stem, kept.record));
+    }
+    episodes.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(episodes)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,6 +4,7 @@
 #[macro_use]
 mod output;
 
+mod account;
 mod collect;
 mod curve;
 mod demo;
@@ -37,6 +38,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Where a method's notebook episodes end, from their kept records.
+    Account(account::AccountArgs),
     /// Collect the random-policy dataset of a task.
     Collect(collect::CollectArgs),
     /// How near a dataset's states come to a task's test goals.
@@ -64,6 +67,7 @@ enum Command {
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Account(args) => account::run(&args),
         Command::Collect(args) => collect::run(&args),
         Command::Merge(args) => collect::merge(&args),
         Command::Migrate(args) => migrate::run(&args),

@@ -838,6 +838,24 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
     ] {
         assert!(quick.join(row).exists(), "{row}");
     }
+    // The account of Ours' notebook episode: its line, its placement counted; a folder that
+    // is not there is one error naming it.
+    let episodes = runs.join("table/notebook-authored-subgoal-diffuser/episodes");
+    let account = subdiff(&["account", episodes.to_str().unwrap()], dir.path());
+    assert!(account.status.success(), "{}", text(&account));
+    let lines = String::from_utf8_lossy(&account.stdout).into_owned();
+    assert!(
+        lines.contains("| pick-lay-close-0-seed2000-steps3 |"),
+        "{lines}"
+    );
+    assert!(lines.contains("off the table: 1 of 1"), "{lines}");
+    let missing = subdiff(&["account", "no-such-folder"], dir.path());
+    assert!(!missing.status.success());
+    assert!(
+        text(&missing).contains("no-such-folder"),
+        "{}",
+        text(&missing)
+    );
 
     // Four units of work (two methods × two seeds) at once, and in two shards as separate
     // processes, each with its own kept episodes: the same rows and the same table.
@@ -917,6 +935,20 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
     let table = std::fs::read_to_string(single.join("table.md")).unwrap();
     assert!(
         table.contains("(2 × 2)") && !table.contains("stale"),
+        "{table}"
+    );
+    // The table of fewer pairs shows theirs and calls the others' rows neither shown nor stale.
+    let mut fewer = with(&single, &["--report-only"]);
+    let only = fewer.iter().position(|a| a == "circle,hairpin").unwrap();
+    fewer[only] = "circle".into();
+    let run = subdiff(
+        &fewer.iter().map(String::as_str).collect::<Vec<_>>(),
+        dir.path(),
+    );
+    assert!(run.status.success(), "{}", text(&run));
+    let table = std::fs::read_to_string(single.join("table.md")).unwrap();
+    assert!(
+        table.contains("(1 × 2)") && !table.contains("stale"),
         "{table}"
     );
 

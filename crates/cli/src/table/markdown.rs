@@ -1,6 +1,7 @@
 //! `table.md` and one chart per test set (`table-<set>.png`), rebuilt from every row in the
-//! rows' folder whose key is today's (rows of another config, model, episode length or kernel
-//! level are counted as stale and left out).
+//! rows' folder whose key is today's. Rows of another config, model or episode length are
+//! counted as stale, rows of another kernel level apart; both are left out. Rows of pairs that
+//! `--only` leaves out are neither.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -104,8 +105,13 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
             cell.successes.extend(row.and_then(|r| r.success));
             cell.diverged += usize::from(row.is_some_and(|r| r.diverged));
         }
+        // Rows of pairs that `--only` leaves out are neither shown nor stale.
+        let shown = pairs.pairs.iter().zip(&keys);
         for row in stored.iter().filter(|r| {
-            !(pairs.pairs.iter().zip(&keys)).any(|(pair, key)| pair.name == r.pair && *key == r.key)
+            shown.clone().any(|(pair, _)| pair.name == r.pair)
+                && !shown
+                    .clone()
+                    .any(|(pair, key)| pair.name == r.pair && *key == r.key)
         }) {
             match row.kernels == level {
                 true => stale += 1,

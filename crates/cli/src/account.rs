@@ -1,0 +1,80 @@
+//! `subdiff account`: where a method's notebook episodes end, read from their kept records —
+//! the placement of the notebook against its goal ([`Placement`]) and, at the last
+//! regeneration, the level the chain came from, its largest d̂, its length and how much of it
+//! the tracker still followed at the end.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::PathBuf;
+
+use anyhow::Result;
+use subdiff_tasks::{EpisodeRecord, Placement};
+
+use crate::kept;
+
+/// Options of `subdiff account`.
+#[derive(clap::Args)]
+pub struct AccountArgs {
+    /// Folders of kept episodes (`runs/table/notebook-<set>-<row>/episodes`, or an `eval`
+    /// folder's `episodes`), one section each.
+    #[arg(required = true)]
+    folders: Vec<PathBuf>,
+}
+
+/// Prints, for each folder, a line per episode and the count of each placement.
+pub fn run(args: &AccountArgs) -> Result<()> {
+    for folder in &args.folders {
+        print!(
+            "{}",
+            section(&folder.display().to_string(), &kept::read_folder(folder)?)
+        );
+    }
+    Ok(())
+}
+
+/// One folder's markdown: its episodes' lines, then the placements counted.
+fn section(name: &str, episodes: &[(String, EpisodeRecord)]) -> String {
+    let mut text = format!(
+        "\n### {name}\n\n| episode | min (cm) | final (cm) | final, per keypoint (cm) | \
+         placement | A, B (cm) | flipped | level | largest d̂ | chain | left | level 0 |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    let mut counts = BTreeMap::<&str, usize>::new();
+    for (stem, record) in episodes {
+        let placement = Placement::of(&record.final_keypoints, &record.goal);
+        *counts.entry(placement.name()).or_default() += 1;
+        let [a, b] = placement.cover_cm;
+        let flipped = match placement.flipped {
+            [false, false] => "",
+            [true, false] => "A",
+            [false, true] => "B",
+            [true, true] => "A, B",
+        };
+        let generations: Vec<_> = record
+            .steps
+            .iter()
+            .filter_map(|s| s.generation.as_ref())
+            .collect();
+        let last = match generations.last() {
+            Some(g) => format!("{} | {:.1} | {}", g.level, g.max_distance, g.chain.len()),
+            None => "| |".into(),
+        };
+        let left = record.steps.last().map_or(0, |s| s.subgoals);
+        let level0 = generations.iter().filter(|g| g.level == 0).count();
+        let final_cm = record.distances_cm.last().copied().unwrap_or(f64::NAN);
+        let _ = writeln!(
+            text,
+            "| {stem} | {:.2} | {final_cm:.2} | {:.2} | {} | {a:.1}, {b:.1} | {flipped} | {last} | \
+             {left} | {level0} of {} |",
+            record.min_distance_cm(),
+            (a + b) / 2.0,
+            placement.name(),
+            generations.len(),
+        );
+    }
+    text += "\n";
+    for (name, count) in counts {
+        let _ = writeln!(text, "- {name}: {count} of {}", episodes.len());
+    }
+    text
+}
