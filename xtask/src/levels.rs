@@ -80,9 +80,10 @@ pub fn cargo_capped(root: &Path, fixed: &[&str], extra: &[String]) -> Result<Exi
         .args(fixed)
         .arg("--config")
         .arg(flags)
-        .arg("--target-dir")
-        .arg(capped_target(root))
         .args(extra)
+        // Through the environment rather than --target-dir: criterion reads it too, and so
+        // writes the capped run's results beside its build, not over the default build's.
+        .env("CARGO_TARGET_DIR", capped_target(root))
         .current_dir(root)
         .status()
         .with_context(|| format!("cannot run {cargo}"))
