@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use subdiff_tasks::{EpisodeRecord, Placement};
 
 use crate::kept;
@@ -26,14 +26,15 @@ pub fn run(args: &AccountArgs) -> Result<()> {
     for folder in &args.folders {
         print!(
             "{}",
-            section(&folder.display().to_string(), &kept::read_folder(folder)?)
+            section(&folder.display().to_string(), &kept::read_folder(folder)?)?
         );
     }
     Ok(())
 }
 
-/// One folder's markdown: its episodes' lines, then the placements counted.
-fn section(name: &str, episodes: &[(String, EpisodeRecord)]) -> String {
+/// One folder's markdown: its episodes' lines, then the placements counted; an error naming
+/// the folder and episode if one is not the notebook's.
+fn section(name: &str, episodes: &[(String, EpisodeRecord)]) -> Result<String> {
     let mut text = format!(
         "\n### {name}\n\n| episode | min (cm) | final (cm) | final, per keypoint (cm) | \
          placement | A, B (cm) | flipped | level | largest d̂ | chain | left | level 0 |\n\
@@ -41,7 +42,12 @@ fn section(name: &str, episodes: &[(String, EpisodeRecord)]) -> String {
     );
     let mut counts = BTreeMap::<&str, usize>::new();
     for (stem, record) in episodes {
-        let placement = Placement::of(&record.final_keypoints, &record.goal);
+        let placement =
+            Placement::of(&record.final_keypoints, &record.goal).with_context(|| {
+                format!(
+                    "{name}: {stem} is not a notebook episode (its keypoints are not 10 points)"
+                )
+            })?;
         *counts.entry(placement.name()).or_default() += 1;
         let [a, b] = placement.cover_cm;
         let flipped = match placement.flipped {
@@ -76,5 +82,5 @@ fn section(name: &str, episodes: &[(String, EpisodeRecord)]) -> String {
     for (name, count) in counts {
         let _ = writeln!(text, "- {name}: {count} of {}", episodes.len());
     }
-    text
+    Ok(text)
 }

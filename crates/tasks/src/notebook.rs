@@ -189,19 +189,7 @@ impl Task for NotebookTask {
     ) -> Option<Outcome> {
         let hinge = sim.joint_position("spine")?;
         let from_closed = (hinge - CLOSED).abs().to_degrees();
-        let [[x0, x1], [y0, y1]] = TABLE_FOOTPRINT;
-        let on_table = sim
-            .observe()
-            .keypoints
-            .iter()
-            .map(|k| {
-                (k[0] - x0)
-                    .min(x1 - k[0])
-                    .min(k[1] - y0)
-                    .min(y1 - k[1])
-                    .min(k[2] - TABLE_TOP)
-            })
-            .fold(f64::INFINITY, f64::min);
+        let on_table = table_margin(sim.observe().keypoints.iter().copied());
         let clearance = gripper_path
             .iter()
             .map(|&p| scene.distance(p))
@@ -552,6 +540,22 @@ fn lay_and_close(grip: [f64; 3], laying: &Laying, rng: &mut ChaCha8Rng) -> Vec<[
     waypoints.extend(jitter(&lay_close[..laying.jittered], 0.01, rng));
     waypoints.extend(&lay_close[laying.jittered..]);
     waypoints
+}
+
+/// How far the keypoints lie inside the table top at the least (metres; negative when one is
+/// off it: outside the footprint or below the top).
+pub(crate) fn table_margin(keypoints: impl IntoIterator<Item = [f64; 3]>) -> f64 {
+    let [[x0, x1], [y0, y1]] = TABLE_FOOTPRINT;
+    keypoints
+        .into_iter()
+        .map(|k| {
+            (k[0] - x0)
+                .min(x1 - k[0])
+                .min(k[1] - y0)
+                .min(y1 - k[1])
+                .min(k[2] - TABLE_TOP)
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// The random pairs' rules (`notebook-50.toml`, seeds from 8000; `notebook-validation.toml`,

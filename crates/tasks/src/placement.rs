@@ -2,10 +2,10 @@
 //! its place in the goal, whether it faces as there, and whether the notebook is on the table.
 //! It names the states an episode stalls in (docs/results.md, the notebook's account).
 
-use crate::notebook::{TABLE_FOOTPRINT, TABLE_TOP};
+use crate::notebook::table_margin;
 
 /// A cover's mean keypoint distance to its place in the goal below which it counts as in
-/// place, cm (a keypoint of the closed goal sits within 1 cm of it when every check passes).
+/// place, cm.
 const IN_PLACE_CM: f64 = 3.0;
 
 /// The notebook's placement against a goal.
@@ -21,8 +21,12 @@ pub struct Placement {
 
 impl Placement {
     /// The placement of `keypoints` against `goal` (the notebook's 10 keypoints, 30 values
-    /// each: cover A's k0–k4, then cover B's k5–k9, corners first, centre last).
-    pub fn of(keypoints: &[f64], goal: &[f64]) -> Self {
+    /// each: cover A's k0–k4, then cover B's k5–k9, corners first, centre last); `None` unless
+    /// both hold 30 values.
+    pub fn of(keypoints: &[f64], goal: &[f64]) -> Option<Self> {
+        if keypoints.len() != 30 || goal.len() != 30 {
+            return None;
+        }
         let point =
             |values: &[f64], k: usize| [values[3 * k], values[3 * k + 1], values[3 * k + 2]];
         let cover = |first: usize| {
@@ -37,15 +41,12 @@ impl Placement {
             (100.0 * mean, dot(normal(keypoints), normal(goal)) < 0.0)
         };
         let (a, b) = (cover(0), cover(5));
-        let [[x0, x1], [y0, y1]] = TABLE_FOOTPRINT;
-        let on_table = keypoints
-            .chunks_exact(3)
-            .all(|k| (x0..=x1).contains(&k[0]) && (y0..=y1).contains(&k[1]) && k[2] >= TABLE_TOP);
-        Self {
+        let on_table = table_margin(keypoints.chunks_exact(3).map(|k| [k[0], k[1], k[2]])) >= 0.0;
+        Some(Self {
             cover_cm: [a.0, b.0],
             flipped: [a.1, b.1],
             on_table,
-        }
+        })
     }
 
     /// The placement's name: `at the goal`, `B in place, A out`, `A in place, B out`, `on the
@@ -104,7 +105,7 @@ mod tests {
             cover([0.4, -0.1, 0.32], false),
         ]
         .concat();
-        let at_goal = Placement::of(&goal, &goal);
+        let at_goal = Placement::of(&goal, &goal).unwrap();
         assert_eq!(at_goal.name(), "at the goal");
         assert_eq!((at_goal.cover_cm, at_goal.flipped), ([0.0; 2], [false; 2]));
         // Cover A opened out beside B, face down: B in place, A flipped and out.
@@ -113,7 +114,7 @@ mod tests {
             cover([0.4, -0.1, 0.32], false),
         ]
         .concat();
-        let placement = Placement::of(&open, &goal);
+        let placement = Placement::of(&open, &goal).unwrap();
         assert_eq!(placement.name(), "B in place, A out");
         assert_eq!(placement.flipped, [true, false]);
         assert!(placement.cover_cm[0] > 10.0);
@@ -123,10 +124,15 @@ mod tests {
             .flat_map(|k| [k[0] + 0.05, k[1], k[2]])
             .collect();
         assert_eq!(
-            Placement::of(&moved, &goal).name(),
+            Placement::of(&moved, &goal).unwrap().name(),
             "on the table, neither in place"
         );
         let floor: Vec<f64> = goal.chunks(3).flat_map(|k| [k[0], k[1], 0.01]).collect();
-        assert_eq!(Placement::of(&floor, &goal).name(), "off the table");
+        assert_eq!(
+            Placement::of(&floor, &goal).unwrap().name(),
+            "off the table"
+        );
+        // Not a notebook's keypoints: no placement.
+        assert_eq!(Placement::of(&goal[..27], &goal), None);
     }
 }

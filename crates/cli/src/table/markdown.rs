@@ -106,12 +106,9 @@ pub fn write(setting: &Setting) -> Result<PathBuf> {
             cell.diverged += usize::from(row.is_some_and(|r| r.diverged));
         }
         // Rows of pairs that `--only` leaves out are neither shown nor stale.
-        let shown = pairs.pairs.iter().zip(&keys);
         for row in stored.iter().filter(|r| {
-            shown.clone().any(|(pair, _)| pair.name == r.pair)
-                && !shown
-                    .clone()
-                    .any(|(pair, key)| pair.name == r.pair && *key == r.key)
+            let pair = pairs.pairs.iter().position(|pair| pair.name == r.pair);
+            pair.is_some_and(|p| keys[p] != r.key)
         }) {
             match row.kernels == level {
                 true => stale += 1,
