@@ -25,6 +25,7 @@
 //!     task: "push".into(), timestep: 0.02, substeps: 1, seed: 0,
 //!     keypoint_names: vec!["k0".into()],
 //!     model: None,
+//!     policy: None,
 //! };
 //! let mut dataset = Dataset::new(meta, 20, 0)?;
 //! for id in 0..4u64 {

@@ -1,7 +1,8 @@
 //! `subdiff account`: where a method's notebook episodes end, read from their kept records —
 //! the placement of the notebook against its goal ([`Placement`]) and, at the last
 //! regeneration, the level the chain came from, its largest d̂, its length and how much of it
-//! the tracker still followed at the end.
+//! the tracker still followed at the end; and over the episode, how many regenerations stopped
+//! at level 0 and for how many steps the tracker followed the goal alone.
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -37,8 +38,8 @@ pub fn run(args: &AccountArgs) -> Result<()> {
 fn section(name: &str, episodes: &[(String, EpisodeRecord)]) -> Result<String> {
     let mut text = format!(
         "\n### {name}\n\n| episode | min (cm) | final (cm) | final, per keypoint (cm) | \
-         placement | A, B (cm) | flipped | level | largest d̂ | chain | left | level 0 |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|\n"
+         placement | A, B (cm) | flipped | level | largest d̂ | chain | left | level 0 | goal alone |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     let mut counts = BTreeMap::<&str, usize>::new();
     for (stem, record) in episodes {
@@ -67,15 +68,17 @@ fn section(name: &str, episodes: &[(String, EpisodeRecord)]) -> Result<String> {
         };
         let left = record.steps.last().map_or(0, |s| s.subgoals);
         let level0 = generations.iter().filter(|g| g.level == 0).count();
+        let alone = record.steps.iter().filter(|s| s.subgoals == 1).count();
         let final_cm = record.distances_cm.last().copied().unwrap_or(f64::NAN);
         let _ = writeln!(
             text,
             "| {stem} | {:.2} | {final_cm:.2} | {:.2} | {} | {a:.1}, {b:.1} | {flipped} | {last} | \
-             {left} | {level0} of {} |",
+             {left} | {level0} of {} | {alone} of {} |",
             record.min_distance_cm(),
             (a + b) / 2.0,
             placement.name(),
             generations.len(),
+            record.steps.len(),
         );
     }
     text += "\n";

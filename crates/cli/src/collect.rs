@@ -6,7 +6,9 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use subdiff_dataset::Dataset;
-use subdiff_tasks::{CollectPlan, RandomPolicyConfig, TestSet, collect, coverage, task_by_name};
+use subdiff_tasks::{
+    CollectPlan, RandomPolicyConfig, TestSet, closes_on_table, collect, coverage, task_by_name,
+};
 
 use crate::report;
 use crate::runs::runs;
@@ -36,6 +38,10 @@ pub struct CollectArgs {
     /// Worker threads; 0 = one per core (at most 1024).
     #[arg(long, default_value_t = 0, value_parser = crate::threads::parse)]
     threads: usize,
+    /// The fraction of the random policy's target draws that are turns of the object about its
+    /// joint (the notebook's spine; 0: the paper's policy). Recorded in the dataset.
+    #[arg(long, default_value_t = 0.0)]
+    turns: f64,
     /// Trajectories per chunk file (what an interruption can lose at most; at least 1).
     #[arg(long, default_value_t = 250, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     chunk_size: usize,
@@ -77,8 +83,10 @@ pub fn run(args: &CollectArgs) -> Result<()> {
     report::prepare_output_file(&out, "dataset")?;
     let config = RandomPolicyConfig {
         horizon: args.steps,
+        turn_fraction: args.turns,
         ..RandomPolicyConfig::default()
     };
+    config.validate()?;
     let plan = CollectPlan {
         episodes: args.episodes,
         seed: args.seed,
@@ -138,6 +146,20 @@ fn print_coverage(set: &TestSet, dataset: &Dataset) {
     say!("coverage: distance from each test goal to the nearest dataset state");
     for (pair, d) in set.pairs.iter().zip(coverage(dataset, &goals)) {
         say!("{:>16}: {d:6.2} cm", pair.name);
+    }
+    if dataset.meta().task == "notebook" {
+        let closes = |i: usize| {
+            let states: Vec<Vec<f64>> = (0..=dataset.horizon())
+                .map(|t| dataset.state(i, t).iter().map(|&v| f64::from(v)).collect())
+                .collect();
+            closes_on_table(states.iter().map(Vec::as_slice))
+        };
+        let closings = (0..dataset.len()).filter(|&i| closes(i)).count();
+        say!(
+            "closings: {closings} of {} trajectories close the notebook on the table (from 90° \
+             or more open to within 15° of closed)",
+            dataset.len()
+        );
     }
 }
 

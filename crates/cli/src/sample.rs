@@ -128,7 +128,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         chains: 1,
         selection: Selection::First,
         ddim_steps: args.ddim,
-        receding_horizon: false,
+        ..GeneratorConfig::default()
     };
     let sampler = config.sampler();
     let horizon = reach.config().horizon;

@@ -1,7 +1,8 @@
 //! `subdiff train`: trains the reachability model, then the subgoal diffuser, from a dataset
-//! (or, with `--method diffusion-policy` or `decision-diffuser`, that baseline), each with a progress
-//! bar, a loss curve (`losses.csv`, `losses.png`), checkpoints and resumption; prints the
-//! reachability evaluation on held-out trajectories.
+//! (with `--method straight-line`, the reachability model alone; with `diffusion-policy` or
+//! `decision-diffuser`, that baseline), each with a progress bar, a loss curve (`losses.csv`,
+//! `losses.png`), checkpoints and resumption; prints the reachability evaluation on held-out
+//! trajectories.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -51,8 +52,9 @@ pub struct TrainArgs {
     #[arg(long, value_enum)]
     scene: Option<SceneChoice>,
     /// What to train: subgoal-diffuser (the reachability model, then the diffuser: the
-    /// paper's method), or a baseline on the same training trajectories: diffusion-policy
-    /// (into <out>/diffusion-policy) or decision-diffuser (into <out>/decision-diffuser).
+    /// paper's method), straight-line (the reachability model alone, all that method has), or
+    /// a baseline on the same training trajectories: diffusion-policy (into
+    /// <out>/diffusion-policy) or decision-diffuser (into <out>/decision-diffuser).
     #[arg(long, default_value = "subgoal-diffuser")]
     method: Method,
 }
@@ -167,7 +169,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         .map_err(|p| anyhow::anyhow!("{}: reachability: {p}", config_path.display()))?;
     let out = args.out.clone().unwrap_or_else(|| default_run(&args.task));
     match args.method {
-        Method::SubgoalDiffuser => {}
+        Method::SubgoalDiffuser | Method::StraightLine => {}
         Method::DiffusionPolicy => {
             let run = BaselineRun::new(&config, &config_path, &dataset, &dataset_path, &out);
             return run.train::<DiffusionPolicy>(&config.policy);
@@ -178,21 +180,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         }
         other => anyhow::bail!(
             "{other} has no trained model of its own (train trains subgoal-diffuser, \
-             diffusion-policy or decision-diffuser)"
+             straight-line, diffusion-policy or decision-diffuser)"
         ),
     }
-    // The diffuser, on the same training trajectories; its state size follows the dataset.
-    let mut diffusion = config.diffusion.clone();
-    let d = dataset.num_keypoints() * 3;
-    diffusion.model.unet.state_dim = d;
-    if let Some(choice) = args.scene {
-        choice.apply(&mut diffusion.model.scene, task.as_ref());
-    }
-    diffusion.model.unet.global_dim = 2 * d + diffusion.model.scene.feature();
-    diffusion
-        .validate()
-        .with_context(|| format!("{}: diffusion", config_path.display()))?;
-
     let reachability_dir = out.join("reachability");
     let device = Device::Cpu;
     let mut trainer = if reachability_dir.join("checkpoint.toml").exists() {
@@ -216,24 +206,17 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         Trainer::new(&config.reachability, &dataset, &device)
             .with_context(|| format!("{}", dataset_path.display()))?
     };
-    let ids = split(&dataset, config.reachability.holdout_every, false);
-    let diffuser_dir = out.join("diffuser");
-    let mut diffuser = if diffuser_dir.join("checkpoint.toml").exists() {
-        let trainer = DiffusionTrainer::resume(&diffuser_dir, &dataset, ids, &device)?;
-        let saved = DiffusionTrainConfig {
-            steps: diffusion.steps,
-            ..trainer.config().clone()
-        };
-        ensure_same_run(&diffuser_dir, saved == diffusion, &config_path)?;
-        say!(
-            "resuming {} at step {}",
-            diffuser_dir.display(),
-            trainer.steps()
-        );
-        trainer
-    } else {
-        DiffusionTrainer::new(&diffusion, &dataset, ids, &device)
-            .with_context(|| format!("{}", dataset_path.display()))?
+    let diffuser = match args.method {
+        Method::SubgoalDiffuser => Some(diffuser_stage(
+            &config,
+            &config_path,
+            &dataset,
+            &dataset_path,
+            task.as_ref(),
+            args.scene,
+            &out,
+        )?),
+        _ => None,
     };
     say!(
         "reachability: {} parameters, {} bins, {} steps of {} pairs from {} ({} trajectories)",
@@ -278,29 +261,83 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         e.precision,
         e.recall
     );
-
-    let scene = &diffusion.model.scene;
-    let encoders = match (&scene.global, &scene.local) {
-        (None, None) => "none",
-        (Some(_), None) => "global",
-        (None, Some(_)) => "local",
-        (Some(_), Some(_)) => "global and local",
-    };
     say!(
-        "subgoal diffuser: {} parameters, hierarchy {:?}, scene features: {encoders}, {} steps of {} chains",
-        diffuser.model().unet().params().count(),
-        diffusion.model.hierarchy,
-        diffusion.steps,
-        diffusion.batch_size
+        "far pairs ({}: {} steps or more apart, or from two trajectories): mean d̂ {:.1} steps, {:.1}% called reachable",
+        e.far_pairs,
+        config.reachability.bins,
+        e.far_mean,
+        100.0 * e.far_reachable
     );
-    run_stage(
-        "diffuser",
-        &mut diffuser,
-        &diffuser_dir,
-        diffusion.steps as u64,
-        config.checkpoint_every,
-    )?;
+
+    if let Some((mut diffuser, diffusion, diffuser_dir)) = diffuser {
+        let scene = &diffusion.model.scene;
+        let encoders = match (&scene.global, &scene.local) {
+            (None, None) => "none",
+            (Some(_), None) => "global",
+            (None, Some(_)) => "local",
+            (Some(_), Some(_)) => "global and local",
+        };
+        say!(
+            "subgoal diffuser: {} parameters, hierarchy {:?}, scene features: {encoders}, {} steps of {} chains",
+            diffuser.model().unet().params().count(),
+            diffusion.model.hierarchy,
+            diffusion.steps,
+            diffusion.batch_size
+        );
+        run_stage(
+            "diffuser",
+            &mut diffuser,
+            &diffuser_dir,
+            diffusion.steps as u64,
+            config.checkpoint_every,
+        )?;
+    }
     Ok(())
+}
+
+/// The diffuser's stage, set up (or resumed) in `out/diffuser` before anything trains, on the
+/// reachability split's training trajectories; its state size follows the dataset.
+fn diffuser_stage<'a>(
+    config: &TrainConfig,
+    config_path: &Path,
+    dataset: &'a Dataset,
+    dataset_path: &Path,
+    task: &dyn Task,
+    scene: Option<SceneChoice>,
+    out: &Path,
+) -> Result<(DiffusionTrainer<'a>, DiffusionTrainConfig, PathBuf)> {
+    let device = Device::Cpu;
+    let mut diffusion = config.diffusion.clone();
+    let d = dataset.num_keypoints() * 3;
+    diffusion.model.unet.state_dim = d;
+    if let Some(choice) = scene {
+        choice.apply(&mut diffusion.model.scene, task);
+    }
+    diffusion.model.unet.global_dim = 2 * d + diffusion.model.scene.feature();
+    diffusion
+        .validate()
+        .with_context(|| format!("{}: diffusion", config_path.display()))?;
+
+    let ids = split(dataset, config.reachability.holdout_every, false);
+    let diffuser_dir = out.join("diffuser");
+    let diffuser = if diffuser_dir.join("checkpoint.toml").exists() {
+        let trainer = DiffusionTrainer::resume(&diffuser_dir, dataset, ids, &device)?;
+        let saved = DiffusionTrainConfig {
+            steps: diffusion.steps,
+            ..trainer.config().clone()
+        };
+        ensure_same_run(&diffuser_dir, saved == diffusion, config_path)?;
+        say!(
+            "resuming {} at step {}",
+            diffuser_dir.display(),
+            trainer.steps()
+        );
+        trainer
+    } else {
+        DiffusionTrainer::new(&diffusion, dataset, ids, &device)
+            .with_context(|| format!("{}", dataset_path.display()))?
+    };
+    Ok((diffuser, diffusion, diffuser_dir))
 }
 
 /// Where a baseline trains: on the trajectories the diffuser trains on (the reachability

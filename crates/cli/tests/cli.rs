@@ -849,6 +849,8 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
         "{lines}"
     );
     assert!(lines.contains("off the table: 1 of 1"), "{lines}");
+    // The steps that followed the goal alone, of the episode's three.
+    assert!(lines.contains(" of 3 |\n"), "{lines}");
     let missing = subdiff(&["account", "no-such-folder"], dir.path());
     assert!(!missing.status.success());
     assert!(

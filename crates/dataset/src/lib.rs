@@ -13,7 +13,8 @@
 //!
 //! The header metadata holds `format` (`subdiff-dataset`), `format_version` (2), `task`,
 //! `timestep`, `substeps`, `seed`, `keypoint_names` (comma-separated, K of them) and, when
-//! recorded, `model` (the simulation model's fingerprint). Python
+//! recorded, `model` (the simulation model's fingerprint) and `policy` (the collecting policy's
+//! settings where they are not the paper's random policy, e.g. `turn_fraction = 0.3, …`). Python
 //! reads it with `safetensors.numpy.load_file` and `safe_open(...).metadata()`.
 //!
 //! ```
@@ -26,6 +27,7 @@
 //!     seed: 7,
 //!     keypoint_names: vec!["k0".into(), "k1".into()],
 //!     model: None,
+//!     policy: None,
 //! };
 //! let mut dataset = Dataset::new(meta, 2, 0)?; // T = 2 steps, no obstacles
 //! dataset.push(&Trajectory {

@@ -24,6 +24,10 @@ pub struct DatasetMeta {
     /// The fingerprint of the simulation model collected on (`Model::fingerprint` of
     /// subdiff-dynamics), if recorded; trained models carry it on.
     pub model: Option<String>,
+    /// The collecting policy's settings where they are not the paper's random policy (for
+    /// example `turn_fraction = 0.3`); `None`: the paper's policy (every file before the
+    /// setting existed).
+    pub policy: Option<String>,
 }
 
 impl DatasetMeta {
@@ -40,6 +44,9 @@ impl DatasetMeta {
         ]);
         if let Some(model) = &self.model {
             header.insert("model".into(), model.clone());
+        }
+        if let Some(policy) = &self.policy {
+            header.insert("policy".into(), policy.clone());
         }
         header
     }
@@ -84,6 +91,7 @@ impl DatasetMeta {
                 .map(str::to_string)
                 .collect(),
             model: header.get("model").cloned(),
+            policy: header.get("policy").cloned(),
         };
         meta.validate()?;
         Ok(meta)
@@ -116,6 +124,8 @@ impl DatasetMeta {
         );
         let model = |m: &Option<String>| m.clone().unwrap_or_else(|| "unrecorded".into());
         compare("model", model(&self.model), model(&other.model));
+        let policy = |p: &Option<String>| p.clone().unwrap_or_else(|| "the paper's".into());
+        compare("policy", policy(&self.policy), policy(&other.policy));
         differences
     }
 

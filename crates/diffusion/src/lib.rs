@@ -29,6 +29,7 @@
 //!     task: "line".into(), timestep: 0.02, substeps: 1, seed: 0,
 //!     keypoint_names: vec!["k0".into()],
 //!     model: None,
+//!     policy: None,
 //! };
 //! let mut dataset = Dataset::new(meta, 16, 0)?;
 //! for id in 0..8u64 {

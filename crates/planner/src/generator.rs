@@ -5,8 +5,8 @@
 //! l − 1 (one batched call), their positions redistributed by cumulative d̂
 //! ([`redistributed_positions`]; even without redistribution), level l sampled with o_cur and
 //! o_G held fixed (`chains` samples, one kept by [`Selection`]), and the loop stops as
-//! [`Resolution`] says: by default at the first level whose largest d̂ is below H. H is the
-//! MPPI horizon, passed in from one place.
+//! [`Resolution`] says: by default at the first level whose largest d̂ is below H (or the
+//! config's `threshold`). H is the MPPI horizon, passed in from one place.
 
 use std::sync::Arc;
 
@@ -41,6 +41,10 @@ pub struct GeneratorConfig {
     pub redistribution: bool,
     /// Where the level loop stops (adaptive: the paper's method).
     pub resolution: Resolution,
+    /// The adaptive loop's threshold, control steps: it stops at the first level whose
+    /// largest d̂ is below this; `None` (the paper's rule) is H, the MPC horizon. A task whose
+    /// d̂ calls states reachable that MPPI does not reach may ask for less.
+    pub threshold: Option<f64>,
     /// Chains sampled per level (a batch); more lets [`Selection`] choose among them.
     pub chains: usize,
     /// Which of the chains is kept.
@@ -60,6 +64,7 @@ impl Default for GeneratorConfig {
         Self {
             redistribution: true,
             resolution: Resolution::Adaptive,
+            threshold: None,
             chains: 1,
             selection: Selection::ShortestSegment,
             ddim_steps: 10,
@@ -81,6 +86,13 @@ impl GeneratorConfig {
     pub fn validate(&self) -> Result<()> {
         if self.chains == 0 {
             return Err(Error::Config("generator.chains must be at least 1".into()));
+        }
+        if let Some(t) = self.threshold
+            && !(t.is_finite() && t > 0.0)
+        {
+            return Err(Error::Config(format!(
+                "generator.threshold must be a positive number of steps, got {t}"
+            )));
         }
         if self.resolution == Resolution::Fixed(0) {
             return Err(Error::Config(
@@ -114,11 +126,13 @@ pub struct SubgoalGenerator {
     sampler: Box<dyn LevelSampler>,
     reach: Arc<dyn Reachability>,
     config: GeneratorConfig,
-    horizon: f64,
+    /// The largest d̂ at which the adaptive loop stops: H, or the config's threshold.
+    threshold: f64,
 }
 
 impl SubgoalGenerator {
-    /// The loop over `sampler`'s hierarchy, stopping by d̂ < `horizon` (H, control steps).
+    /// The loop over `sampler`'s hierarchy, stopping by d̂ < `horizon` (H, control steps) or
+    /// the config's own threshold.
     pub fn new(
         sampler: Box<dyn LevelSampler>,
         reach: Arc<dyn Reachability>,
@@ -132,8 +146,8 @@ impl SubgoalGenerator {
         Ok(Self {
             sampler,
             reach,
+            threshold: config.threshold.unwrap_or(horizon),
             config,
-            horizon,
         })
     }
 
@@ -173,10 +187,12 @@ impl SubgoalGenerator {
         let stops = |level: usize, segments: &[f64], finest: usize| {
             level >= finest
                 || (level >= min_level
-                    && self
-                        .config
-                        .resolution
-                        .stops(level, largest(segments), self.horizon, finest))
+                    && self.config.resolution.stops(
+                        level,
+                        largest(segments),
+                        self.threshold,
+                        finest,
+                    ))
         };
         let mut chain = vec![o_cur.to_vec(), o_goal.to_vec()];
         let mut segments =

@@ -2,7 +2,9 @@
 //!
 //! For pairs under `bins` steps apart on held-out trajectories: the mean absolute error of d̂
 //! against the steps apart, beside that of the best constant predictor (the median); and the
-//! precision and recall of the decision d̂ < H against "fewer than H steps apart".
+//! precision and recall of the decision d̂ < H against "fewer than H steps apart". And, for
+//! what the level loop also asks, far pairs (at least `bins` steps apart on a trajectory, or
+//! from two trajectories): how often d̂ calls them reachable.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -10,7 +12,7 @@ use subdiff_dataset::Dataset;
 
 use crate::error::{ReachabilityError, Result};
 use crate::model::ReachabilityModel;
-use crate::pairs::{evaluation_pairs, split};
+use crate::pairs::{evaluation_pairs, far_pairs, split};
 
 /// The evaluation's figures.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,6 +27,12 @@ pub struct Evaluation {
     pub precision: f64,
     /// Recall of d̂ < H.
     pub recall: f64,
+    /// Far pairs evaluated (at least `bins` steps apart, or from two trajectories).
+    pub far_pairs: usize,
+    /// The fraction of far pairs with d̂ < H (NaN without far pairs).
+    pub far_reachable: f64,
+    /// The mean d̂ of far pairs, steps (NaN without far pairs).
+    pub far_mean: f64,
 }
 
 impl Evaluation {
@@ -34,7 +42,8 @@ impl Evaluation {
     }
 }
 
-/// Evaluates `model` on `count` pairs of the held-out trajectories of `dataset`.
+/// Evaluates `model` on `count` pairs of the held-out trajectories of `dataset`, and on up to
+/// `count` far pairs of them.
 pub fn evaluate(
     model: &ReachabilityModel,
     dataset: &Dataset,
@@ -74,11 +83,26 @@ pub fn evaluate(
             (false, false) => {}
         }
     }
+    let far = far_pairs(dataset, &ids, count, config.bins, &mut rng);
+    let far_distances: Vec<f64> = if far.labels.is_empty() {
+        Vec::new()
+    } else {
+        let distances = model.distance(&far.a, &far.b)?;
+        distances.into_iter().map(f64::from).collect()
+    };
+    let far_count = far_distances.len() as f64;
+    let reachable = far_distances
+        .iter()
+        .filter(|&&d| d < config.horizon)
+        .count();
     Ok(Evaluation {
         pairs: truth.len(),
         mae,
         constant_mae,
         precision: tp as f64 / (tp + fp).max(1) as f64,
         recall: tp as f64 / (tp + fn_).max(1) as f64,
+        far_pairs: far_distances.len(),
+        far_reachable: reachable as f64 / far_count,
+        far_mean: far_distances.iter().sum::<f64>() / far_count,
     })
 }

@@ -21,5 +21,5 @@ pub use config::ReachabilityConfig;
 pub use error::{ReachabilityError, Result};
 pub use eval::{Evaluation, evaluate};
 pub use model::{ReachabilityModel, soft_min};
-pub use pairs::{PairBatch, evaluation_pairs, split, training_pairs};
+pub use pairs::{PairBatch, evaluation_pairs, far_pairs, split, training_pairs};
 pub use train::{KIND, Trainer, export};

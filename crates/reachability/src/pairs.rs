@@ -52,12 +52,7 @@ pub fn training_pairs(
         let t = rng.random_range(0..horizon);
         batch.a.extend_from_slice(dataset.state(i, t));
         if ids.len() > 1 && rng.random_bool(negative_fraction) {
-            let other = loop {
-                let j = ids[rng.random_range(0..ids.len())];
-                if j != i {
-                    break j;
-                }
-            };
+            let other = another(ids, i, rng);
             batch
                 .b
                 .extend_from_slice(dataset.state(other, rng.random_range(0..=horizon)));
@@ -91,4 +86,49 @@ pub fn evaluation_pairs(
         batch.labels.push(gap as u32);
     }
     batch
+}
+
+/// Samples up to `count` far pairs from the trajectories `ids`, labelled `bins` (at least that
+/// many steps apart, or unrelated): alternately a state and one at least `bins` steps later on
+/// its trajectory (when trajectories are that long) and a state and one of another trajectory
+/// (when there are two). Fewer when neither kind exists.
+pub fn far_pairs(
+    dataset: &Dataset,
+    ids: &[usize],
+    count: usize,
+    bins: usize,
+    rng: &mut ChaCha8Rng,
+) -> PairBatch {
+    let horizon = dataset.horizon();
+    let (later, across) = (horizon >= bins, ids.len() > 1);
+    let mut batch = PairBatch::default();
+    for n in 0..count {
+        let i = ids[rng.random_range(0..ids.len())];
+        let (j, t, u) = if later && (n % 2 == 0 || !across) {
+            let t = rng.random_range(0..=horizon - bins);
+            (i, t, rng.random_range(t + bins..=horizon))
+        } else if across {
+            (
+                another(ids, i, rng),
+                rng.random_range(0..=horizon),
+                rng.random_range(0..=horizon),
+            )
+        } else {
+            break;
+        };
+        batch.a.extend_from_slice(dataset.state(i, t));
+        batch.b.extend_from_slice(dataset.state(j, u));
+        batch.labels.push(bins as u32);
+    }
+    batch
+}
+
+/// A trajectory of `ids` other than `i` (`ids` holds at least two).
+fn another(ids: &[usize], i: usize, rng: &mut ChaCha8Rng) -> usize {
+    loop {
+        let j = ids[rng.random_range(0..ids.len())];
+        if j != i {
+            break j;
+        }
+    }
 }

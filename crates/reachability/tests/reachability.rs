@@ -19,6 +19,7 @@ fn line_dataset_of(count: u64) -> Dataset {
         seed: 0,
         keypoint_names: vec!["k0".into()],
         model: None,
+        policy: None,
     };
     let horizon = 60;
     let mut dataset = Dataset::new(meta, horizon, 0).unwrap();
@@ -83,6 +84,27 @@ fn the_soft_minimum_spans_the_smallest_likely_bin_to_the_mean() {
     assert!((at(1e4) - 5.5).abs() < 1e-2, "{}", at(1e4)); // the mean
     assert!(at(0.1) < at(1.0) && at(1.0) < at(8.0));
     let _ = log_p.dim(D::Minus1).unwrap();
+}
+
+#[test]
+fn negatives_from_other_trajectories_teach_that_unrelated_states_are_far() {
+    // The paper's labels: pairs over the whole trajectory, and states of two trajectories in
+    // the last bin. Far pairs of both kinds are evaluated, and d̂ calls almost none reachable.
+    let dataset = line_dataset();
+    let labels = ReachabilityConfig {
+        max_gap: 60,
+        negative_fraction: 0.3,
+        ..config(400)
+    };
+    let mut trainer = Trainer::new(&labels, &dataset, &Device::Cpu).unwrap();
+    for _ in 0..400 {
+        trainer.step().unwrap();
+    }
+    let e = evaluate(trainer.model(), &dataset, 1000, 3).unwrap();
+    assert_eq!(e.far_pairs, 1000, "{e:?}");
+    assert!(e.far_reachable < 0.1 && e.far_mean > 20.0, "{e:?}");
+    // Near pairs' travel times are still learnt.
+    assert!(e.improvement() > 0.3, "{e:?}");
 }
 
 #[test]

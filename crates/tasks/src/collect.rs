@@ -49,6 +49,7 @@ pub fn collect(
             plan.chunk_size
         )));
     }
+    config.validate()?;
     let meta = DatasetMeta {
         task: task.name().to_string(),
         timestep: task.model().timestep(),
@@ -58,6 +59,7 @@ pub fn collect(
             .map(|i| format!("{KEYPOINT_PREFIX}{i}"))
             .collect(),
         model: Some(task.model().fingerprint()),
+        policy: config.recorded(),
     };
     let ids: Vec<u64> = (0..plan.episodes as u64)
         .filter(|id| id % shards as u64 == shard as u64)

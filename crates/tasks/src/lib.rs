@@ -44,7 +44,7 @@ mod testset;
 pub use collect::{CollectPlan, collect, coverage, parts_dir};
 pub use error::{Result, TaskError};
 pub use notebook::NotebookTask;
-pub use placement::Placement;
+pub use placement::{Placement, closes_on_table, hinge_from_closed};
 pub use planner::{Generation, PlanStep, Planner, PlannerError};
 pub use random_policy::{RandomPolicyConfig, collect_trajectory};
 pub use rope::{ROPE_LENGTH, RopeTask};
@@ -52,5 +52,5 @@ pub use runner::{
     EpisodeRecord, ObstacleMeasures, StepRecord, run_episode, run_episode_with_progress,
 };
 pub use script::{MAX_START_STEPS, REACH_MARGIN, Script};
-pub use task::{Aabb, Check, Episode, Outcome, Surface, Task, assets_dir, task_by_name};
+pub use task::{Aabb, Check, Episode, Joint, Outcome, Surface, Task, assets_dir, task_by_name};
 pub use testset::{ObstaclePose, TestPair, TestSet};

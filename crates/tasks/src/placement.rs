@@ -1,6 +1,9 @@
 //! Where the notebook lies against its goal, from keypoints alone: how far each cover is from
 //! its place in the goal, whether it faces as there, and whether the notebook is on the table.
-//! It names the states an episode stalls in (docs/results.md, the notebook's account).
+//! It names the states an episode stalls in (docs/results.md, the notebook's account). And
+//! the hinge from keypoints ([`hinge_from_closed`]), which tells whether a trajectory closes
+//! the notebook on the table ([`closes_on_table`]): the motion a dataset must hold for the
+//! diffuser to learn it.
 
 use crate::notebook::table_margin;
 
@@ -61,6 +64,50 @@ impl Placement {
             (true, false, false) => "on the table, neither in place",
         }
     }
+}
+
+/// Below this hinge angle from closed (degrees) the notebook counts as closed: the task's
+/// success check.
+const CLOSED_DEG: f64 = 15.0;
+/// At this hinge angle from closed or more (degrees) the notebook counts as open.
+const OPEN_DEG: f64 = 90.0;
+
+/// The hinge's angle from closed, degrees (0: closed, 180: open flat), from the notebook's 10
+/// keypoints: the angle between the two covers' spine-to-outer-edge directions; `None` unless
+/// `keypoints` holds 30 values.
+pub fn hinge_from_closed(keypoints: &[f64]) -> Option<f64> {
+    if keypoints.len() != 30 {
+        return None;
+    }
+    let point = |k: usize| [keypoints[3 * k], keypoints[3 * k + 1], keypoints[3 * k + 2]];
+    let mid = |a: usize, b: usize| {
+        let (a, b) = (point(a), point(b));
+        [
+            0.5 * (a[0] + b[0]),
+            0.5 * (a[1] + b[1]),
+            0.5 * (a[2] + b[2]),
+        ]
+    };
+    // Corners in order around each cover: two on the spine, then two on the outer edge.
+    let outward = |first: usize| sub(mid(first + 2, first + 3), mid(first, first + 1));
+    let (a, b) = (outward(0), outward(5));
+    let cosine = dot(a, b) / (dot(a, a) * dot(b, b)).sqrt();
+    Some(cosine.clamp(-1.0, 1.0).acos().to_degrees())
+}
+
+/// Whether the notebook lies open on the table (the hinge 90° or more from closed) in one of
+/// `states` (each the 10 keypoints) and closed on the table (within 15°) in a later one.
+pub fn closes_on_table<'a>(states: impl IntoIterator<Item = &'a [f64]>) -> bool {
+    let mut opened = false;
+    for state in states {
+        let on_table = table_margin(state.chunks_exact(3).map(|k| [k[0], k[1], k[2]])) >= 0.0;
+        match hinge_from_closed(state) {
+            Some(hinge) if on_table && hinge >= OPEN_DEG => opened = true,
+            Some(hinge) if on_table && opened && hinge <= CLOSED_DEG => return true,
+            _ => {}
+        }
+    }
+    false
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -134,5 +181,49 @@ mod tests {
         );
         // Not a notebook's keypoints: no placement.
         assert_eq!(Placement::of(&goal[..27], &goal), None);
+    }
+
+    /// The notebook open by `hinge` degrees from closed on a table-top at height `z`: cover B
+    /// flat, cover A turned about their shared spine (at y = 0).
+    fn opened(hinge: f64, z: f64) -> Vec<f64> {
+        let (s, c) = hinge.to_radians().sin_cos();
+        // B from the spine towards +y; A along the direction `hinge` away from B's.
+        let a: Vec<[f64; 3]> = [
+            [0.0, 0.0],
+            [0.2, 0.0],
+            [0.2, 0.14],
+            [0.0, 0.14],
+            [0.1, 0.07],
+        ]
+        .iter()
+        .map(|&[x, r]| [0.45 + x, r * c, z + 0.01 + r * s])
+        .collect();
+        let b = [
+            [0.0, 0.0],
+            [0.2, 0.0],
+            [0.2, 0.14],
+            [0.0, 0.14],
+            [0.1, 0.07],
+        ]
+        .map(|[x, r]| [0.45 + x, r, z + 0.01]);
+        a.iter().chain(&b).flatten().copied().collect()
+    }
+
+    #[test]
+    fn the_hinge_is_read_from_the_keypoints_and_a_closing_on_the_table_is_told() {
+        for hinge in [0.0, 15.0, 90.0, 179.0] {
+            let read = hinge_from_closed(&opened(hinge, 0.3)).unwrap();
+            assert!((read - hinge).abs() < 1e-6, "{hinge}: {read}");
+        }
+        assert_eq!(hinge_from_closed(&[0.0; 27]), None);
+        let path = |hinges: &[f64], z: f64| -> Vec<Vec<f64>> {
+            hinges.iter().map(|&h| opened(h, z)).collect()
+        };
+        let closes = |states: &[Vec<f64>]| closes_on_table(states.iter().map(Vec::as_slice));
+        assert!(closes(&path(&[170.0, 120.0, 60.0, 10.0], 0.3)));
+        // Opening, or closing only part-way, is not a closing; nor is one on the floor.
+        assert!(!closes(&path(&[10.0, 60.0, 170.0], 0.3)));
+        assert!(!closes(&path(&[170.0, 60.0, 20.0], 0.3)));
+        assert!(!closes(&path(&[170.0, 10.0], 0.0)));
     }
 }

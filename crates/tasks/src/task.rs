@@ -49,6 +49,18 @@ pub struct Aabb {
     pub max: [f64; 3],
 }
 
+/// A joint of the object as it is now: its axis, and how far the held part can turn about it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Joint {
+    /// A point on the axis, metres.
+    pub centre: [f64; 3],
+    /// The axis' unit direction.
+    pub axis: [f64; 3],
+    /// The turns about `axis` (radians, right-handed) that take the held part from where it
+    /// is to the joint's two limits, the smaller first.
+    pub limits: [f64; 2],
+}
+
 /// One success check of an episode: what was measured and whether it passed.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Check {
@@ -139,6 +151,16 @@ pub trait Task: Send + Sync {
     fn accepts_target(&self, point: [f64; 3]) -> bool {
         let _ = point;
         true
+    }
+
+    /// The joint the held part of the object turns about, from its keypoints (K × 3 values);
+    /// `None` if the object has none (the default). The random policy's turns
+    /// ([`RandomPolicyConfig::turn_fraction`]) swing the gripper about it.
+    ///
+    /// [`RandomPolicyConfig::turn_fraction`]: crate::RandomPolicyConfig::turn_fraction
+    fn joint(&self, keypoints: &[f64]) -> Option<Joint> {
+        let _ = keypoints;
+        None
     }
 
     /// A fresh simulation for an episode with this seed: the model's initial state with the

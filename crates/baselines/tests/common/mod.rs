@@ -12,6 +12,7 @@ pub fn pushes() -> Dataset {
         seed: 0,
         keypoint_names: vec!["k0".into()],
         model: None,
+        policy: None,
     };
     let mut dataset = Dataset::new(meta, 30, 0).unwrap();
     for id in 0..40u64 {

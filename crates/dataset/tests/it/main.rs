@@ -17,6 +17,7 @@ pub fn meta() -> DatasetMeta {
         seed: 11,
         keypoint_names: vec!["k0".into(), "k1".into(), "k2".into()],
         model: None,
+        policy: None,
     }
 }
 

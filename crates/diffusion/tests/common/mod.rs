@@ -23,6 +23,7 @@ fn arcs(
         seed: 0,
         keypoint_names: (0..keypoints).map(|k| format!("k{k}")).collect(),
         model: None,
+        policy: None,
     };
     let mut dataset = Dataset::new(meta, T, max_obstacles).unwrap();
     for id in 0..64u64 {

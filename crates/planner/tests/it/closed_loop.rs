@@ -234,6 +234,7 @@ fn scene_diffuser(task: &RopeTask) -> Arc<subdiff_diffusion::SubgoalDiffuser> {
         seed: 0,
         keypoint_names: (0..d / 3).map(|i| format!("k{i}")).collect(),
         model: None,
+        policy: None,
     };
     let horizon = 16;
     let mut dataset = Dataset::new(meta, horizon, 1).unwrap();

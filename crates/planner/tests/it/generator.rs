@@ -91,6 +91,16 @@ fn the_loop_stops_at_the_first_level_whose_largest_distance_is_below_h() {
     let far = g.generate(&[0.0, 0.0], &[3.0, 0.0], None, 0).unwrap();
     assert_eq!((far.level, far.chain.len()), (4, 17));
     assert!(far.largest_distance() > 10.0);
+    // A threshold of 5 steps instead of H: one level finer (3.75 < 5 at 9 states).
+    let strict = generator(
+        Box::new(StraightLine::new(vec![2, 3, 5, 9, 17])),
+        GeneratorConfig {
+            threshold: Some(5.0),
+            ..GeneratorConfig::default()
+        },
+    );
+    let finer = strict.generate(&[0.0, 0.0], &[0.3, 0.0], None, 0).unwrap();
+    assert_eq!((finer.level, finer.chain.len()), (3, 9));
 }
 
 #[test]
@@ -179,6 +189,12 @@ fn bad_configs_are_refused() {
         resolution: Resolution::Fixed(0),
         ..GeneratorConfig::default()
     }));
+    for threshold in [0.0, -1.0, f64::NAN] {
+        assert!(refused(GeneratorConfig {
+            threshold: Some(threshold),
+            ..GeneratorConfig::default()
+        }));
+    }
     assert!(
         SubgoalGenerator::new(
             Box::new(StraightLine::new(vec![2, 3])),
@@ -188,4 +204,35 @@ fn bad_configs_are_refused() {
         )
         .is_err()
     );
+}
+
+#[test]
+fn the_notebook_lever_configs_read_and_each_changes_one_setting() {
+    use subdiff_planner::PlannerConfig;
+    let dir = subdiff_tasks::assets_dir().join("configs");
+    let base = PlannerConfig::read(&dir.join("planner.toml")).unwrap();
+    let mut read = 0;
+    for entry in std::fs::read_dir(dir.join("notebook-levers")).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if !name.ends_with(".toml") || name.starts_with("reachability") {
+            continue;
+        }
+        let lever = PlannerConfig::read(&path).unwrap();
+        // One section differs from the base config, and nothing else.
+        let sections = [
+            lever.mppi != base.mppi,
+            lever.reach != base.reach,
+            lever.generator != base.generator,
+            lever.stall_progress != base.stall_progress,
+        ];
+        assert_eq!(sections.iter().filter(|&&d| d).count(), 1, "{name}");
+        assert_eq!(
+            (lever.goal_set.clone(), lever.regenerate_every),
+            (base.goal_set.clone(), base.regenerate_every),
+            "{name}"
+        );
+        read += 1;
+    }
+    assert!(read >= 4, "{read} lever files");
 }

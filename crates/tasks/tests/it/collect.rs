@@ -155,3 +155,38 @@ fn a_trajectorys_scene_is_the_simulators_planes_included() {
         "{kinds:?}"
     );
 }
+
+#[test]
+fn turns_are_recorded_in_the_dataset_and_checked() {
+    let notebook = subdiff_tasks::NotebookTask::new().unwrap();
+    let uniform = RandomPolicyConfig {
+        horizon: 12,
+        ..RandomPolicyConfig::default()
+    };
+    let turning = RandomPolicyConfig {
+        turn_fraction: 1.0,
+        ..uniform.clone()
+    };
+    // The paper's policy records nothing, and its trajectories do not change with the
+    // setting's existence; turns change them and are recorded.
+    assert_eq!(uniform.recorded(), None);
+    let plain = collect_trajectory(&notebook, &uniform, 5, 0).unwrap();
+    let turned = collect_trajectory(&notebook, &turning, 5, 0).unwrap();
+    assert_ne!(plain.keypoints, turned.keypoints);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("notebook.safetensors");
+    let plan = CollectPlan {
+        episodes: 2,
+        ..plan((0, 1))
+    };
+    collect(&notebook, &turning, &plan, &path, &|_| {}).unwrap();
+    let policy = Dataset::read(&path).unwrap().meta().policy.clone();
+    assert_eq!(policy, turning.recorded());
+    assert!(policy.unwrap().contains("turn_fraction = 1"));
+    let wrong = RandomPolicyConfig {
+        turn_fraction: 1.5,
+        ..uniform
+    };
+    let err = collect(&notebook, &wrong, &plan, &path, &|_| {}).unwrap_err();
+    assert!(err.to_string().contains("turn_fraction"), "{err}");
+}
