@@ -215,7 +215,8 @@ fn the_notebook_lever_configs_read_and_each_changes_one_setting() {
     for entry in std::fs::read_dir(dir.join("notebook-levers")).unwrap() {
         let path = entry.unwrap().path();
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        if !name.ends_with(".toml") || name.starts_with("reachability") {
+        // `train-*.toml` are training configs.
+        if !name.ends_with(".toml") || name.starts_with("train-") {
             continue;
         }
         let lever = PlannerConfig::read(&path).unwrap();
