@@ -261,13 +261,20 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         e.precision,
         e.recall
     );
-    say!(
-        "far pairs ({}: {} steps or more apart, or from two trajectories): mean d̂ {:.1} steps, {:.1}% called reachable",
-        e.far_pairs,
-        config.reachability.bins,
-        e.far_mean,
-        100.0 * e.far_reachable
-    );
+    if e.far_pairs == 0 {
+        say!(
+            "far pairs: none (the held-out trajectories are fewer than two and shorter than {} steps)",
+            config.reachability.bins
+        );
+    } else {
+        say!(
+            "far pairs ({}: {} steps or more apart, or from two trajectories): mean d̂ {:.1} steps, {:.1}% called reachable",
+            e.far_pairs,
+            config.reachability.bins,
+            e.far_mean,
+            100.0 * e.far_reachable
+        );
+    }
 
     if let Some((mut diffuser, diffusion, diffuser_dir)) = diffuser {
         let scene = &diffusion.model.scene;

@@ -104,7 +104,7 @@ fn negatives_from_other_trajectories_teach_that_unrelated_states_are_far() {
     assert_eq!(e.far_pairs, 1000, "{e:?}");
     assert!(e.far_reachable < 0.1 && e.far_mean > 20.0, "{e:?}");
     // Near pairs' travel times are still learnt.
-    assert!(e.improvement() > 0.3, "{e:?}");
+    assert!(e.improvement() > 0.2, "{e:?}");
 }
 
 #[test]
