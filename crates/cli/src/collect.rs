@@ -86,7 +86,6 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         turn_fraction: args.turns,
         ..RandomPolicyConfig::default()
     };
-    config.validate()?;
     let plan = CollectPlan {
         episodes: args.episodes,
         seed: args.seed,

@@ -26,6 +26,7 @@ use subdiff_dynamics::{Model, PhysicsState, Simulator};
 use subdiff_sdf::{Scene, Shape, SignedDistance};
 
 use crate::error::{Result, TaskError};
+use crate::placement::{cross, dot, outward, sub};
 use crate::script::{MAX_START_STEPS, Script, jitter};
 use crate::task::{Aabb, Check, Joint, Outcome, Surface, Task, load_model};
 use crate::testset::{ObstaclePose, TestPair};
@@ -89,30 +90,20 @@ impl Task for NotebookTask {
     /// The spine, through cover A's spine-side corners k0 and k1, with cover B staying put:
     /// turning A onto B closes the notebook, turning it away opens it flat.
     fn joint(&self, keypoints: &[f64]) -> Option<Joint> {
-        let k = |i: usize| -> Option<[f64; 3]> { keypoints.get(3 * i..3 * i + 3)?.try_into().ok() };
-        let mid = |a: usize, b: usize| -> Option<[f64; 3]> {
-            let (a, b) = (k(a)?, k(b)?);
-            Some(std::array::from_fn(|c| 0.5 * (a[c] + b[c])))
-        };
-        let sub = |a: [f64; 3], b: [f64; 3]| -> [f64; 3] { std::array::from_fn(|c| a[c] - b[c]) };
-        let dot = |a: [f64; 3], b: [f64; 3]| (0..3).map(|c| a[c] * b[c]).sum::<f64>();
-        let (k0, k1) = (k(0)?, k(1)?);
+        if keypoints.len() != 30 {
+            return None;
+        }
+        let k = |i: usize| [keypoints[3 * i], keypoints[3 * i + 1], keypoints[3 * i + 2]];
+        let (k0, k1) = (k(0), k(1));
         let along = sub(k1, k0);
         let length = dot(along, along).sqrt();
         if length < 1e-9 {
             return None;
         }
         let axis = along.map(|x| x / length);
-        // Each cover's direction from the spine to its outer edge (corners 2, 3 of each).
-        let a = sub(mid(2, 3)?, mid(0, 1)?);
-        let b = sub(mid(7, 8)?, mid(5, 6)?);
-        let cross = [
-            b[1] * a[2] - b[2] * a[1],
-            b[2] * a[0] - b[0] * a[2],
-            b[0] * a[1] - b[1] * a[0],
-        ];
+        let (a, b) = (outward(keypoints, 0), outward(keypoints, 5));
         // A's angle from B about the axis: turning by −ψ closes, by ±π − ψ opens flat.
-        let psi = dot(axis, cross).atan2(dot(a, b));
+        let psi = dot(axis, cross(b, a)).atan2(dot(a, b));
         let open = std::f64::consts::PI.copysign(psi) - psi;
         Some(Joint {
             centre: std::array::from_fn(|c| 0.5 * (k0[c] + k1[c])),

@@ -79,20 +79,21 @@ pub fn hinge_from_closed(keypoints: &[f64]) -> Option<f64> {
     if keypoints.len() != 30 {
         return None;
     }
-    let point = |k: usize| [keypoints[3 * k], keypoints[3 * k + 1], keypoints[3 * k + 2]];
-    let mid = |a: usize, b: usize| {
-        let (a, b) = (point(a), point(b));
-        [
-            0.5 * (a[0] + b[0]),
-            0.5 * (a[1] + b[1]),
-            0.5 * (a[2] + b[2]),
-        ]
-    };
-    // Corners in order around each cover: two on the spine, then two on the outer edge.
-    let outward = |first: usize| sub(mid(first + 2, first + 3), mid(first, first + 1));
-    let (a, b) = (outward(0), outward(5));
+    let (a, b) = (outward(keypoints, 0), outward(keypoints, 5));
     let cosine = dot(a, b) / (dot(a, a) * dot(b, b)).sqrt();
     Some(cosine.clamp(-1.0, 1.0).acos().to_degrees())
+}
+
+/// The direction from a cover's spine to its outer edge: the mid-point of its outer corners
+/// less that of its spine-side ones (corners in order around, the spine's first), for the
+/// cover whose keypoints start at `first` (0: A, 5: B) of the notebook's 30 values.
+pub(crate) fn outward(keypoints: &[f64], first: usize) -> [f64; 3] {
+    let point = |k: usize| [keypoints[3 * k], keypoints[3 * k + 1], keypoints[3 * k + 2]];
+    let mid = |a: usize, b: usize| {
+        let (a, b) = (point(first + a), point(first + b));
+        std::array::from_fn(|c| 0.5 * (a[c] + b[c]))
+    };
+    sub(mid(2, 3), mid(0, 1))
 }
 
 /// Whether the notebook lies open on the table (the hinge 90° or more from closed) in one of
@@ -110,15 +111,15 @@ pub fn closes_on_table<'a>(states: impl IntoIterator<Item = &'a [f64]>) -> bool 
     false
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],

@@ -28,6 +28,7 @@ use subdiff_mppi::{Mppi, MppiConfig, Stepwise};
 use subdiff_sdf::{Scene, SignedDistance};
 
 use crate::error::{Result, TaskError};
+use crate::placement::{cross, dot};
 use crate::task::Task;
 
 /// Parameters of the random policy.
@@ -110,6 +111,7 @@ pub fn collect_trajectory(
     seed: u64,
     id: u64,
 ) -> Result<Trajectory> {
+    config.validate()?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(id);
     let episode_seed: u64 = rng.random();
@@ -217,12 +219,7 @@ fn turn(
 /// `v` turned by `angle` about the unit `axis` (Rodrigues' formula).
 fn rotated(v: [f64; 3], axis: [f64; 3], angle: f64) -> [f64; 3] {
     let (sin, cos) = angle.sin_cos();
-    let cross = [
-        axis[1] * v[2] - axis[2] * v[1],
-        axis[2] * v[0] - axis[0] * v[2],
-        axis[0] * v[1] - axis[1] * v[0],
-    ];
-    let dot: f64 = (0..3).map(|c| axis[c] * v[c]).sum();
+    let (cross, dot) = (cross(axis, v), dot(axis, v));
     std::array::from_fn(|c| v[c] * cos + cross[c] * sin + axis[c] * dot * (1.0 - cos))
 }
 
@@ -287,13 +284,7 @@ mod tests {
         let start: [f64; 3] = std::array::from_fn(|c| observation.gripper[c] - centre[c]);
         let turned_by = |p: [f64; 3]| {
             let v: [f64; 3] = std::array::from_fn(|c| p[c] - centre[c]);
-            let cross = [
-                start[1] * v[2] - start[2] * v[1],
-                start[2] * v[0] - start[0] * v[2],
-                start[0] * v[1] - start[1] * v[0],
-            ];
-            let dot = |x: [f64; 3], y: [f64; 3]| (0..3).map(|c| x[c] * y[c]).sum::<f64>();
-            dot(axis, cross).atan2(dot(start, v))
+            dot(axis, cross(start, v)).atan2(dot(start, v))
         };
         let mut turns = 0;
         for seed in 0..20 {

@@ -229,8 +229,8 @@ fn the_notebook_lever_configs_read_and_each_changes_one_setting() {
         ];
         assert_eq!(sections.iter().filter(|&&d| d).count(), 1, "{name}");
         assert_eq!(
-            (lever.goal_set.clone(), lever.regenerate_every),
-            (base.goal_set.clone(), base.regenerate_every),
+            (&lever.goal_set, lever.regenerate_every),
+            (&base.goal_set, base.regenerate_every),
             "{name}"
         );
         read += 1;
