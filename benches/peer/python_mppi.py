@@ -94,6 +94,7 @@ def main():
     parser.add_argument("--root", required=True)
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--criterion", help="unused (the run.sh convention)")
+    parser.add_argument("--since", help="unused (the run.sh convention)")
     args = parser.parse_args()
     xml = os.path.join(args.root, "assets", "models", "rope.xml")
     model = mujoco.MjModel.from_xml_path(xml)

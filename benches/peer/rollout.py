@@ -21,7 +21,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from timing import criterion_seconds, median_seconds
+import timing
+from timing import median_seconds
 
 SAMPLES, HORIZON = 80, 10
 # (name, file under assets/, substeps): benches/src/lib.rs's MODELS.
@@ -60,11 +61,11 @@ def time_rollout(model, substeps, threads, repeats):
     return SAMPLES * nstep / seconds
 
 
-def model_table(root, directory, name, file, substeps, repeats):
+def model_table(root, criterion, name, file, substeps, repeats):
     model = mujoco.MjModel.from_xml_path(os.path.join(root, "assets", file))
     steps = SAMPLES * HORIZON * substeps
     peer = {t: time_rollout(model, substeps, t, repeats) for t in (1, 2)}
-    seconds = lambda bench: criterion_seconds(directory, f"{name}_rollout/{bench}")
+    seconds = lambda bench: criterion.seconds(f"{name}_rollout/{bench}")
     raw, full = seconds("raw_mj_step/1"), seconds("raw_mj_step_full_state/1")
     pool = {t: seconds(f"rollout_pool/{t}") for t in (1, 2)}
 
@@ -95,8 +96,8 @@ def model_table(root, directory, name, file, substeps, repeats):
                   f"{like / peer[t]:.3f} | >= 1.0 |")
 
 
-def mppi_table(directory):
-    overhead = criterion_seconds(directory, "mppi_iteration/overhead")
+def mppi_table(criterion):
+    overhead = criterion.seconds("mppi_iteration/overhead")
     if overhead is None:
         return
     print("\nMPPI iteration (K = 80, H = 10, du = 3): overhead against the rollouts of the same batch")
@@ -104,8 +105,8 @@ def mppi_table(directory):
     print("|---|---|---|---|---|")
     print(f"| MPPI overhead (noise, goal-set cost over 17 subgoals + SDF, weights, update) | 1 | {overhead * 1e3:.3f} ms | | |")
     for t in (1, 2):
-        rollout_s = criterion_seconds(directory, f"chain_rollout/rollout_pool/{t}")
-        full = criterion_seconds(directory, f"mppi_iteration/rollout_pool/{t}")
+        rollout_s = criterion.seconds(f"chain_rollout/rollout_pool/{t}")
+        full = criterion.seconds(f"mppi_iteration/rollout_pool/{t}")
         if rollout_s is not None:
             print(f"| RolloutPool batch | {t} | {rollout_s * 1e3:.1f} ms | {overhead / rollout_s:.4f} | <= 0.05 |")
         if full is not None:
@@ -115,15 +116,17 @@ def mppi_table(directory):
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--root", required=True, help="the repository")
-    parser.add_argument("--criterion", required=True, help="criterion's output folder")
+    timing.add_arguments(parser)
     parser.add_argument("--repeats", type=int, default=60)
     args = parser.parse_args()
 
     print(f"\nRollout benchmark, {platform.machine()}, {os.cpu_count()} cores, "
           f"{time.strftime('%Y-%m-%d')}")
+    criterion = timing.Criterion(args.criterion, args.since)
     for name, file, substeps in MODELS:
-        model_table(args.root, args.criterion, name, file, substeps, args.repeats)
-    mppi_table(args.criterion)
+        model_table(args.root, criterion, name, file, substeps, args.repeats)
+    mppi_table(criterion)
+    criterion.report()
 
 
 if __name__ == "__main__":

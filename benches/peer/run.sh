@@ -6,8 +6,11 @@
 #                      over mujoco.rollout, both timed here (no criterion side)
 # Each peer has its own virtual environment in target/peer/<peer> (reused across runs; torch
 # from PyPI brings its CUDA wheels, about 5 GB, unused on the CPU), times the peer, and prints
-# the side-by-side table with the criterion results of the same run.
+# the side-by-side table with the criterion results of the same run: results written before the
+# run began (`--since`, Unix seconds: `cargo xtask bench` passes its own start, run.sh alone its
+# own) are refused as stale, never paired with a fresh peer timing.
 set -euo pipefail
+since=$(date +%s)
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 peer=${1:?usage: run.sh rollout|unet_train|python_mppi [args]}
@@ -30,4 +33,4 @@ if [ "$peer" = python_mppi ]; then
   "$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$root/python" \
     || { echo "peer: pip could not install $root/python" >&2; exit 1; }
 fi
-exec "$venv/bin/python" "$here/$peer.py" "${args[@]}" --criterion "$root/target/criterion" "$@"
+exec "$venv/bin/python" "$here/$peer.py" "${args[@]}" --criterion "$root/target/criterion" --since "$since" "$@"

@@ -7,13 +7,24 @@ blocks Conv1d-GroupNorm-Mish with FiLM (scale and shift) from the time embedding
 resampling between levels (length L down to ceil(L/2), back up to exactly L). A step is the
 same too: chains [32, 30, 16], MSE against a fixed target, AdamW (lr 2e-4, weight decay 0).
 
+PyTorch runs in four ways, each the same network (the same initial weights), batch and data:
+- eager with AdamW at its CPU default (a for-loop over the parameters), the first peer row;
+- eager with `AdamW(foreach=True)`, and with `AdamW(fused=True)`;
+- `torch.compile` (inductor, CPU) of the network, with the fastest of those three optimisers at
+  that thread count (by its share of the step). Its compile time, the first calls of each of
+  its graphs, is printed on its own line, outside the per-step figures.
+A way that fails here (inductor without a C++ compiler, say) is printed as failed, with its
+error, and the others go on.
+
 Prints, at 1 and 2 threads (`torch.set_num_threads`), the median forward (with the loss),
-forward + backward and whole-step times and the batch-1 forward (no gradient), the table
-against the criterion estimates of the same `cargo xtask bench` run
-(`unet_train/<part>/<threads>`), and the heaviest ops of a step (torch.profiler).
+forward + backward and whole-step times and the batch-1 forward (no gradient) of each way, the
+table against the criterion estimates of the same `cargo xtask bench` run
+(`unet_train/<part>/<threads>`), ours against the fastest PyTorch way, and the heaviest ops of
+the fastest way's step at 2 threads (torch.profiler).
 """
 
 import argparse
+import copy
 import math
 import os
 import platform
@@ -23,7 +34,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from timing import criterion_seconds, median_seconds
+import timing
+from timing import median_seconds
 
 BATCH, CHANNELS, LENGTH = 32, 30, 16
 DIM, DIM_MULTS, KERNEL, GROUPS = 32, (1, 2, 4), 5, 8
@@ -95,66 +107,156 @@ class TemporalUnet(nn.Module):
         return self.head(h)
 
 
+# The optimiser settings of the eager ways: AdamW's CPU default, then its two faster paths.
+OPTIMISERS = {"for-loop": {}, "foreach": {"foreach": True}, "fused": {"fused": True}}
+# The parts of the table: (label, total, the measurement before it), a part being their difference.
+PARTS = [("forward + loss", "forward", None), ("backward", "forward_backward", "forward"),
+         ("optimiser (AdamW)", "step", "forward_backward"), ("whole step", "step", None),
+         ("forward, batch 1, no gradient", "forward_batch1", None)]
+
+
+class Way:
+    """One way of running the step in PyTorch: a copy of `base`, eager or compiled, and its AdamW."""
+
+    def __init__(self, base, optimiser, compiled):
+        self.optimiser, self.compiled = optimiser, compiled
+        self.net = copy.deepcopy(base)
+        self.run = torch.compile(self.net) if compiled else self.net
+        self.adamw = torch.optim.AdamW(self.net.parameters(), lr=2e-4, weight_decay=0.0,
+                                       **OPTIMISERS[optimiser])
+
+    @property
+    def name(self):
+        return f"{'compiled' if self.compiled else 'eager'}, {self.optimiser} AdamW"
+
+    def calls(self, data):
+        """The four timed calls on `data` = (x, k, target, x1, k1)."""
+        x, k, target, x1, k1 = data
+        loss = lambda: F.mse_loss(self.run(x, k), target)
+
+        def forward_backward():
+            self.net.zero_grad(set_to_none=True)
+            loss().backward()
+
+        def step():
+            self.adamw.zero_grad(set_to_none=True)
+            loss().backward()
+            self.adamw.step()
+
+        def forward_batch1():
+            with torch.no_grad():
+                self.run(x1, k1)
+
+        return {"forward": loss, "forward_backward": forward_backward, "step": step,
+                "forward_batch1": forward_batch1}
+
+    def time(self, data, repeats):
+        """The median seconds of each call, and the seconds of their first calls (the compile)."""
+        calls = self.calls(data)
+        began = time.perf_counter()
+        for call in calls.values():
+            call()
+        first = time.perf_counter() - began
+        medians = {name: median_seconds(call, 4 * repeats if name == "forward_batch1" else repeats,
+                                        warmup=20 if name == "forward_batch1" else 5)
+                   for name, call in calls.items()}
+        return medians, first
+
+
+def part(timings, total, before):
+    """A part's seconds from `timings` (total minus the measurement before it), None if missing."""
+    if timings.get(total) is None or (before and timings.get(before) is None):
+        return None
+    return timings[total] - (timings[before] if before else 0.0)
+
+
+def time_ways(base, data, repeats):
+    """Every way's timings at the current thread count: {name: timings or the error}, and the
+    compiled way's compile seconds (None if it failed)."""
+    results, compile_seconds = {}, None
+    for optimiser in OPTIMISERS:
+        way = Way(base, optimiser, compiled=False)
+        try:
+            results[way.name], _ = way.time(data, repeats)
+        except Exception as error:  # a way PyTorch cannot run here is reported, not dropped
+            results[way.name] = error
+    eager = {name: t for name, t in results.items() if isinstance(t, dict)}
+    fastest = min(eager, key=lambda name: part(eager[name], "step", "forward_backward"))
+    optimiser = fastest.split(", ")[1].split(" ")[0]
+    torch._dynamo.reset()
+    way = Way(base, optimiser, compiled=True)
+    try:
+        results[way.name], compile_seconds = way.time(data, repeats)
+    except Exception as error:
+        results[way.name] = error
+    return results, compile_seconds
+
+
+def print_table(results, ours, threads):
+    """The table at `threads`: every PyTorch way, the fastest of them, ours and the ratios."""
+    timed = {name: t for name, t in results.items() if isinstance(t, dict)}
+    fastest = min(timed, key=lambda name: timed[name]["step"])
+    eager = "eager, for-loop AdamW"
+    print(f"| part | {' | '.join(results)} | ours (candle) | ours / fastest ({fastest}) | ours / eager |")
+    print("|---|" + "---|" * (len(results) + 3))
+    ms = lambda s: "missing or stale: run `cargo xtask bench`" if s is None else f"{s * 1e3:.2f} ms"
+    for label, total, before in PARTS:
+        cells = [ms(part(t, total, before)) if isinstance(t, dict) else "failed"
+                 for t in results.values()]
+        mine = part(ours, total, before)
+        ratio = lambda name: ("" if mine is None or name not in timed
+                              else f"{mine / part(timed[name], total, before):.2f}")
+        bold = lambda text: f"**{text}**" if label == "whole step" and text else text
+        print(f"| {bold(label)} | {' | '.join(cells)} | {ms(mine)} | {bold(ratio(fastest))} | "
+              f"{ratio(eager)} |")
+    for name, t in results.items():
+        if not isinstance(t, dict):
+            print(f"\n{name} failed at {threads} thread(s): {type(t).__name__}: {str(t).strip()[:400]}")
+    return fastest
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--criterion", required=True, help="criterion's output folder")
+    timing.add_arguments(parser)
     parser.add_argument("--repeats", type=int, default=50)
     args = parser.parse_args()
+    criterion = timing.Criterion(args.criterion, args.since)
 
     torch.manual_seed(0)
-    net = TemporalUnet()
+    base = TemporalUnet()
     x = torch.randn(BATCH, CHANNELS, LENGTH)
     target = torch.randn(BATCH, CHANNELS, LENGTH)
     k = torch.arange(BATCH, dtype=torch.float32)
-    x1, k1 = x[:1].clone(), k[:1].clone()
-    optimizer = torch.optim.AdamW(net.parameters(), lr=2e-4, weight_decay=0.0)
-    loss = lambda: F.mse_loss(net(x, k), target)
-
-    def step():
-        optimizer.zero_grad(set_to_none=True)
-        loss().backward()
-        optimizer.step()
-
-    def forward_backward():
-        net.zero_grad(set_to_none=True)
-        loss().backward()
-
-    def forward_batch1():
-        with torch.no_grad():
-            net(x1, k1)
-
-    parameters = sum(p.numel() for p in net.parameters())
+    data = (x, k, target, x[:1].clone(), k[:1].clone())
+    parameters = sum(p.numel() for p in base.parameters())
+    fastest = {}
     for threads in (1, 2):
         torch.set_num_threads(threads)
-        peer = {
-            "forward": median_seconds(loss, args.repeats, warmup=5),
-            "forward_backward": median_seconds(forward_backward, args.repeats, warmup=5),
-            "step": median_seconds(step, args.repeats, warmup=5),
-            "forward_batch1": median_seconds(forward_batch1, 4 * args.repeats, warmup=20),
-        }
-        ours = {name: criterion_seconds(args.criterion, f"unet_train/{name}/{threads}") for name in peer}
+        results, compile_seconds = time_ways(base, data, args.repeats)
+        ours = {name: criterion.seconds(f"unet_train/{name}/{threads}")
+                for name in ("forward", "forward_backward", "step", "forward_batch1")}
         print(f"\nAnchor net (batch {BATCH}, {CHANNELS} x {LENGTH}, {parameters:,} parameters), "
               f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__} "
               f"({torch.get_num_threads()} threads, kernels {torch.backends.cpu.get_cpu_capability()}), "
               f"{time.strftime('%Y-%m-%d')}")
-        print("| part | PyTorch | candle (ours) | ours / PyTorch |")
-        print("|---|---|---|---|")
-        parts = [("forward + loss", "forward", None), ("backward", "forward_backward", "forward"),
-                 ("optimiser (AdamW)", "step", "forward_backward"), ("whole step", "step", None),
-                 ("forward, batch 1, no gradient", "forward_batch1", None)]
-        for label, total, before in parts:
-            theirs = peer[total] - (peer[before] if before else 0.0)
-            if ours[total] is None or (before and ours[before] is None):
-                print(f"| {label} | {theirs * 1e3:.2f} ms | missing: run `cargo xtask bench` first | |")
-                continue
-            mine = ours[total] - (ours[before] if before else 0.0)
-            print(f"| {label} | {theirs * 1e3:.2f} ms | {mine * 1e3:.2f} ms | {mine / theirs:.2f} |")
+        fastest[threads] = print_table(results, ours, threads)
+        if compile_seconds is not None:
+            print(f"\ntorch.compile's first calls (compiling the training and the no-gradient graphs), "
+                  f"outside the figures above: {compile_seconds:.1f} s at {threads} thread(s)")
+    criterion.report()
 
     torch.set_num_threads(2)
+    name = fastest[2]
+    torch._dynamo.reset()
+    way = Way(base, name.split(", ")[1].split(" ")[0], compiled=name.startswith("compiled"))
+    step = way.calls(data)["step"]
+    for _ in range(5):
+        step()
     with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as profile:
         for _ in range(10):
             step()
-    print("\nPyTorch's heaviest ops over 10 steps at 2 threads (self CPU time):")
+    print(f"\nPyTorch's heaviest ops over 10 steps of its fastest way ({name}) at 2 threads "
+          "(self CPU time):")
     print(profile.key_averages().table(sort_by="self_cpu_time_total", row_limit=10))
 
 

@@ -150,6 +150,7 @@ fn run() -> Result<ExitStatus> {
         }
         "bench" => {
             mujoco::setup(&root)?;
+            let began = std::time::SystemTime::now();
             let (capped, rest) = levels::take_flag(&rest, levels::NO_AVX512);
             println!(
                 "bench: {}; matrix products on {}",
@@ -166,7 +167,7 @@ fn run() -> Result<ExitStatus> {
             if !status.success() {
                 return Ok(status);
             }
-            peers(&root, &target.join("criterion"), capped)
+            peers(&root, &target.join("criterion"), began, capped)
         }
         command if SUBDIFF_COMMANDS.contains(&command) => {
             mujoco::setup(&root)?;
@@ -202,8 +203,18 @@ fn subdiff(root: &Path, command: &str, args: &[String]) -> Result<ExitStatus> {
 
 /// Runs the Python peers of the benchmarks (MuJoCo's rollout, PyTorch's train step,
 /// pytorch_mppi's MPPI command), each printing its side-by-side table against the criterion
-/// results in `criterion`; `capped`: PyTorch capped at AVX2 too.
-fn peers(root: &Path, criterion: &Path, capped: bool) -> Result<ExitStatus> {
+/// results in `criterion` written since `began` (older ones are refused as stale); `capped`:
+/// PyTorch capped at AVX2 too.
+fn peers(
+    root: &Path,
+    criterion: &Path,
+    began: std::time::SystemTime,
+    capped: bool,
+) -> Result<ExitStatus> {
+    let since = began
+        .duration_since(std::time::UNIX_EPOCH)
+        .context("the clock is before 1970")?
+        .as_secs();
     let script = root.join("benches").join("peer").join("run.sh");
     for peer in ["rollout", "unet_train", "python_mppi"] {
         let mut command = Command::new("bash");
@@ -215,6 +226,8 @@ fn peers(root: &Path, criterion: &Path, capped: bool) -> Result<ExitStatus> {
             .arg(peer)
             .arg("--criterion")
             .arg(criterion)
+            .arg("--since")
+            .arg(since.to_string())
             .current_dir(root)
             .status()
             .with_context(|| format!("cannot run {}", script.display()))?;
