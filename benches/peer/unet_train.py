@@ -42,20 +42,20 @@ DIM, DIM_MULTS, KERNEL, GROUPS = 32, (1, 2, 4), 5, 8
 
 
 class ConvBlock(nn.Module):
-    def __init__(self, inputs, outputs):
+    def __init__(self, inputs, outputs, kernel=KERNEL, groups=GROUPS):
         super().__init__()
-        self.conv = nn.Conv1d(inputs, outputs, KERNEL, padding=KERNEL // 2)
-        self.norm = nn.GroupNorm(GROUPS, outputs)
+        self.conv = nn.Conv1d(inputs, outputs, kernel, padding=kernel // 2)
+        self.norm = nn.GroupNorm(groups, outputs)
 
     def forward(self, x):
         return F.mish(self.norm(self.conv(x)))
 
 
 class ResidualBlock(nn.Module):
-    def __init__(self, inputs, outputs, cond):
+    def __init__(self, inputs, outputs, cond, kernel=KERNEL, groups=GROUPS):
         super().__init__()
-        self.first = ConvBlock(inputs, outputs)
-        self.second = ConvBlock(outputs, outputs)
+        self.first = ConvBlock(inputs, outputs, kernel, groups)
+        self.second = ConvBlock(outputs, outputs, kernel, groups)
         self.film = nn.Linear(cond, 2 * outputs)
         self.skip = nn.Conv1d(inputs, outputs, 1) if inputs != outputs else nn.Identity()
 
@@ -71,27 +71,35 @@ def resample(x, length):
 
 
 class TemporalUnet(nn.Module):
-    def __init__(self):
+    """The anchor net by default; the other shapes, and the global features (joined to the time
+    embedding) and local channels (joined to the chain) of `UnetConfig`, for the reference
+    values of benches/peer/unet_reference.py."""
+
+    def __init__(self, channels=CHANNELS, dim=DIM, dim_mults=DIM_MULTS, kernel=KERNEL,
+                 groups=GROUPS, global_dim=0, local_dim=0):
         super().__init__()
-        self.time = nn.Sequential(nn.Linear(DIM, 4 * DIM), nn.Mish(), nn.Linear(4 * DIM, DIM))
-        widths = [DIM * m for m in DIM_MULTS]
-        channels, self.down, self.up = CHANNELS, nn.ModuleList(), nn.ModuleList()
+        self.time = nn.Sequential(nn.Linear(dim, 4 * dim), nn.Mish(), nn.Linear(4 * dim, dim))
+        cond, widths = dim + global_dim, [dim * m for m in dim_mults]
+        block = lambda i, o: ResidualBlock(i, o, cond, kernel, groups)
+        state, channels, self.down, self.up = channels, channels + local_dim, nn.ModuleList(), nn.ModuleList()
         for w in widths:
-            self.down.append(nn.ModuleList([ResidualBlock(channels, w, DIM), ResidualBlock(w, w, DIM)]))
+            self.down.append(nn.ModuleList([block(channels, w), block(w, w)]))
             channels = w
-        self.middle = nn.ModuleList([ResidualBlock(channels, channels, DIM) for _ in range(2)])
+        self.middle = nn.ModuleList([block(channels, channels) for _ in range(2)])
         for w in reversed(widths):
-            self.up.append(nn.ModuleList([ResidualBlock(channels + w, w, DIM), ResidualBlock(w, w, DIM)]))
+            self.up.append(nn.ModuleList([block(channels + w, w), block(w, w)]))
             channels = w
-        self.head = nn.Sequential(ConvBlock(DIM, DIM), nn.Conv1d(DIM, CHANNELS, 1))
-        half = DIM // 2
+        self.head = nn.Sequential(ConvBlock(dim, dim, kernel, groups), nn.Conv1d(dim, state, 1))
+        half = dim // 2
         scale = math.log(10000.0) / (max(half, 2) - 1)
         self.register_buffer("freqs", torch.exp(-scale * torch.arange(half, dtype=torch.float32)))
 
-    def forward(self, x, k):
+    def forward(self, x, k, global_features=None, local=None):
         angles = k[:, None] * self.freqs[None, :]
         cond = self.time(torch.cat([angles.sin(), angles.cos()], dim=1))
-        skips, h = [], x
+        if global_features is not None:
+            cond = torch.cat([cond, global_features], dim=1)
+        skips, h = [], x if local is None else torch.cat([x, local], dim=1)
         for i, (a, b) in enumerate(self.down):
             h = b(a(h, cond), cond)
             skips.append(h)

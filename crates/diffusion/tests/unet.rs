@@ -1,5 +1,6 @@
 //! The schedule against its formula, interpolation matrices, and the U-Net's shapes and
-//! gradients.
+//! gradients, against its candle composition and against PyTorch's twin (the reference made once
+//! by `benches/peer/unet_reference.py`, committed in `tests/data/`).
 
 use candle_core::{DType, Device, Tensor};
 use subdiff_diffusion::{
@@ -319,4 +320,93 @@ fn outputs_and_gradients_are_the_same_bits_at_any_thread_count() {
         one == run(2) && one == run(3),
         "the bits depend on the thread count"
     );
+}
+
+/// The committed reference of `benches/peer/unet_reference.py`: PyTorch's twin of the network.
+fn pytorch_reference() -> std::collections::HashMap<String, Tensor> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/unet_reference.safetensors"
+    );
+    candle_core::safetensors::load(path, &Device::Cpu).expect("the committed reference")
+}
+
+#[test]
+fn the_fused_network_matches_pytorch_forward_and_backward() {
+    // The reference script's SHAPE: every conditioning input, three levels, batch 19 (a full
+    // chunk and a partial one), an even and an odd length. Measured: forward within 1.7e-6,
+    // gradients within 6.5e-6 of PyTorch's float64 values (relative to each tensor's largest).
+    let config = UnetConfig {
+        state_dim: 6,
+        local_dim: 3,
+        global_dim: 4,
+        dim: 8,
+        dim_mults: vec![1, 2, 3],
+        kernel: 5,
+        groups: 4,
+    };
+    let tensors = pytorch_reference();
+    let unet = TemporalUnet::new(&config, Params::new(0, &Device::Cpu)).unwrap();
+    let mut ours = 0;
+    for (name, var) in unet.params().vars() {
+        let weight = &tensors[&format!("weight.{name}")];
+        var.set(weight).unwrap();
+        ours += 1;
+    }
+    let theirs = tensors.keys().filter(|k| k.starts_with("weight.")).count();
+    assert_eq!(ours, theirs, "the two networks' parameters pair by name");
+    for case in ["len16", "len9"] {
+        let get = |name: &str| tensors[&format!("{case}.{name}")].clone();
+        let inputs =
+            ["x", "global", "local"].map(|n| candle_core::Var::from_tensor(&get(n)).unwrap());
+        let [x, global, local] = inputs.each_ref().map(|v| v.as_tensor().clone());
+        let y = unet.forward(&x, &get("k"), &global, Some(&local)).unwrap();
+        let forward = relative_difference(&y, &get("y"));
+        assert!(forward < 1e-5, "{case}: forward differs by {forward}");
+        let grads = (y * get("g"))
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
+        let params = unet
+            .params()
+            .vars()
+            .map(|(n, v)| (n.to_string(), v.as_tensor().clone()));
+        let named_inputs = ["x", "global", "local"]
+            .into_iter()
+            .map(String::from)
+            .zip([x, global, local]);
+        for (name, tensor) in params.chain(named_inputs) {
+            let grad = grads
+                .get(&tensor)
+                .unwrap_or_else(|| panic!("no gradient for {name}"));
+            let difference = relative_difference(grad, &get(&format!("grad.{name}")));
+            assert!(
+                difference < 5e-5,
+                "{case}, {name}: gradient differs by {difference}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_anchor_net_has_as_many_parameters_as_its_pytorch_twin() {
+    // The anchor net of benches/ (crates/diffusion/benches/train_step.rs).
+    let config = UnetConfig {
+        state_dim: 30,
+        local_dim: 0,
+        global_dim: 0,
+        ..UnetConfig::default()
+    };
+    let unet = TemporalUnet::new(&config, Params::new(0, &Device::Cpu)).unwrap();
+    let ours: usize = unet
+        .params()
+        .vars()
+        .map(|(_, v)| v.as_tensor().elem_count())
+        .sum();
+    let theirs = pytorch_reference()["anchor.parameters"]
+        .to_vec1::<f32>()
+        .unwrap()[0];
+    assert_eq!(ours, theirs as usize);
 }

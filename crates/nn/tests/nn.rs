@@ -1,4 +1,5 @@
-//! Mish, AdamW resumption, checkpoints and normalisers.
+//! Mish, AdamW (against PyTorch's, the reference of `benches/peer/unet_reference.py`, and against
+//! candle's composition of the same update), AdamW resumption, checkpoints and normalisers.
 
 use candle_core::{Device, Tensor, Var};
 use subdiff_nn::checkpoint::{self, Origin};
@@ -380,4 +381,130 @@ fn checkpoints_carry_their_origin_and_refuse_another() {
     );
     let loaded = checkpoint::load(dir.path(), "toy", &device).unwrap();
     assert_eq!(loaded.tensors["a"].to_vec1::<f32>().unwrap(), [1.0]);
+}
+
+/// The committed reference of `benches/peer/unet_reference.py`: `torch.optim.AdamW`'s steps.
+fn adamw_reference() -> std::collections::HashMap<String, Tensor> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/adamw_reference.safetensors"
+    );
+    candle_core::safetensors::load(path, &Device::Cpu).expect("the committed reference")
+}
+
+/// The reference's parameters `a` and `b` at their initial values.
+fn reference_params(reference: &std::collections::HashMap<String, Tensor>) -> Params {
+    let mut params = Params::new(0, &Device::Cpu);
+    for name in ["a", "b"] {
+        let initial = &reference[&format!("{name}.initial")];
+        params.uniform(name, initial.dims(), 1.0).unwrap();
+        params.get(name).unwrap().set(initial).unwrap();
+    }
+    params
+}
+
+/// A loss whose gradient with respect to each parameter is the reference's gradient of `step`.
+fn with_gradients(
+    params: &Params,
+    reference: &std::collections::HashMap<String, Tensor>,
+    step: usize,
+) -> candle_core::backprop::GradStore {
+    let term = |name: &str| {
+        let grad = &reference[&format!("{name}.grad{step}")];
+        let p = params.get(name).unwrap().as_tensor().clone();
+        (p * grad).unwrap().sum_all().unwrap()
+    };
+    (term("a") + term("b")).unwrap().backward().unwrap()
+}
+
+#[test]
+fn adamw_follows_pytorchs_adamw_step_by_step() {
+    let reference = adamw_reference();
+    let hyper = reference["hyper"].to_vec1::<f32>().unwrap();
+    let config = AdamWConfig {
+        learning_rate: hyper[0] as f64,
+        beta1: hyper[1] as f64,
+        beta2: hyper[2] as f64,
+        epsilon: hyper[3] as f64,
+        weight_decay: hyper[4] as f64,
+    };
+    let params = reference_params(&reference);
+    let mut adam = AdamW::new(config, &params).unwrap();
+    for step in 0..4 {
+        adam.step(&params, &with_gradients(&params, &reference, step))
+            .unwrap();
+        for name in ["a", "b"] {
+            let ours = params.get(name).unwrap().as_tensor().flatten_all().unwrap();
+            let theirs = reference[&format!("{name}.after{step}")]
+                .flatten_all()
+                .unwrap();
+            let gap = (ours - theirs)
+                .unwrap()
+                .abs()
+                .unwrap()
+                .max_all()
+                .unwrap()
+                .to_scalar::<f32>()
+                .unwrap();
+            // The same update in another order of f32 operations (PyTorch lerps the first
+            // moment and divides by √v / √(1 − β₂ᵗ)): a few ulps of values below 1.
+            assert!(gap < 1e-6, "step {step}, {name}: differs by {gap}");
+        }
+    }
+}
+
+#[test]
+fn the_fused_adamw_is_bit_identical_to_candles_composition_of_it() {
+    let reference = adamw_reference();
+    let config = AdamWConfig {
+        learning_rate: 0.01,
+        weight_decay: 0.1,
+        ..Default::default()
+    };
+    let fused = reference_params(&reference);
+    let mut adam = AdamW::new(config.clone(), &fused).unwrap();
+    let composed = reference_params(&reference);
+    let zeros = |name: &str| {
+        composed
+            .get(name)
+            .unwrap()
+            .as_tensor()
+            .zeros_like()
+            .unwrap()
+    };
+    let mut moments: Vec<(Tensor, Tensor)> = ["a", "b"].map(|n| (zeros(n), zeros(n))).into();
+    for step in 0..4 {
+        adam.step(&fused, &with_gradients(&fused, &reference, step))
+            .unwrap();
+        let t = step as i32 + 1;
+        let (c1, c2) = (
+            1.0 / (1.0 - config.beta1.powi(t)),
+            1.0 / (1.0 - config.beta2.powi(t)),
+        );
+        for (name, (m, v)) in ["a", "b"].into_iter().zip(&mut moments) {
+            let g = &reference[&format!("{name}.grad{step}")];
+            let var = composed.get(name).unwrap();
+            *m = ((&*m * config.beta1).unwrap() + (g * (1.0 - config.beta1)).unwrap()).unwrap();
+            *v = ((&*v * config.beta2).unwrap()
+                + (g.sqr().unwrap() * (1.0 - config.beta2)).unwrap())
+            .unwrap();
+            let update = ((&*m * c1).unwrap()
+                / ((&*v * c2).unwrap().sqrt().unwrap() + config.epsilon).unwrap())
+            .unwrap();
+            let decayed =
+                (var.as_tensor() * (1.0 - config.learning_rate * config.weight_decay)).unwrap();
+            var.set(&(decayed - (update * config.learning_rate).unwrap()).unwrap())
+                .unwrap();
+            let bits = |p: &Params| {
+                let values = p.get(name).unwrap().as_tensor().flatten_all().unwrap();
+                values
+                    .to_vec1::<f32>()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.to_bits())
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&fused), bits(&composed), "step {step}, {name}");
+        }
+    }
 }
