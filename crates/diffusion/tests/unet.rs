@@ -143,6 +143,20 @@ fn relative_difference(a: &Tensor, b: &Tensor) -> f32 {
     worst / scale
 }
 
+/// Every tensor a loss of the network's output has a gradient for: its parameters by name, then
+/// its inputs `x`, `global` and `local`.
+fn named_tensors(unet: &TemporalUnet, inputs: &[candle_core::Var; 3]) -> Vec<(String, Tensor)> {
+    let params = unet
+        .params()
+        .vars()
+        .map(|(n, v)| (n.to_string(), v.as_tensor().clone()));
+    let names = ["x", "global", "local"].map(String::from);
+    let inputs = names
+        .into_iter()
+        .zip(inputs.iter().map(|v| v.as_tensor().clone()));
+    params.chain(inputs).collect()
+}
+
 #[test]
 fn the_fused_network_matches_the_candle_composition_forward_and_backward() {
     // Batch 19 runs as a full chunk and a partial one; every length of the hierarchy (and 4,
@@ -189,15 +203,7 @@ fn the_fused_network_matches_the_candle_composition_forward_and_backward() {
         let tolerance = if length <= 4 { 1e-3 } else { 1e-5 };
         let fused_grads = loss(&fused).backward().unwrap();
         let composed_grads = loss(&composed).backward().unwrap();
-        let params = unet
-            .params()
-            .vars()
-            .map(|(n, v)| (n.to_string(), v.as_tensor().clone()));
-        let named_inputs = ["x", "global", "local"]
-            .into_iter()
-            .map(String::from)
-            .zip(inputs.iter().map(|v| v.as_tensor().clone()));
-        for (name, tensor) in params.chain(named_inputs) {
+        for (name, tensor) in named_tensors(&unet, &inputs) {
             let (a, b) = (fused_grads.get(&tensor), composed_grads.get(&tensor));
             let (Some(a), Some(b)) = (a, b) else {
                 panic!("length {length}: no gradient for {name}");
@@ -369,15 +375,7 @@ fn the_fused_network_matches_pytorch_forward_and_backward() {
             .unwrap()
             .backward()
             .unwrap();
-        let params = unet
-            .params()
-            .vars()
-            .map(|(n, v)| (n.to_string(), v.as_tensor().clone()));
-        let named_inputs = ["x", "global", "local"]
-            .into_iter()
-            .map(String::from)
-            .zip([x, global, local]);
-        for (name, tensor) in params.chain(named_inputs) {
+        for (name, tensor) in named_tensors(&unet, &inputs) {
             let grad = grads
                 .get(&tensor)
                 .unwrap_or_else(|| panic!("no gradient for {name}"));

@@ -7,6 +7,9 @@ use std::collections::HashMap;
 use candle_core::{Device, Tensor, Var};
 use subdiff_nn::conv3d;
 
+mod common;
+use common::max_gap;
+
 const REFERENCE: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/tests/data/conv3d_reference.safetensors"
@@ -14,18 +17,6 @@ const REFERENCE: &str = concat!(
 
 fn reference() -> HashMap<String, Tensor> {
     candle_core::safetensors::load(REFERENCE, &Device::Cpu).expect("the committed reference")
-}
-
-fn max_gap(a: &Tensor, b: &Tensor) -> f32 {
-    assert_eq!(a.dims(), b.dims());
-    (a - b)
-        .unwrap()
-        .abs()
-        .unwrap()
-        .max_all()
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap()
 }
 
 #[test]

@@ -5,6 +5,9 @@ use candle_core::{Device, Tensor, Var};
 use subdiff_nn::checkpoint::{self, Origin};
 use subdiff_nn::{AdamW, AdamWConfig, NnError, Normalizer, Params, mish};
 
+mod common;
+use common::max_gap;
+
 #[test]
 fn mish_matches_its_definition_and_keeps_finite_gradients_for_large_inputs() {
     let device = Device::Cpu;
@@ -188,14 +191,7 @@ fn conv1d_matches_candle_forward_and_finite_differences_backward_for_batches() {
         .unwrap()
         .broadcast_add(&b.reshape((1, 8, 1)).unwrap())
         .unwrap();
-    let gap = (&ours - &candle)
-        .unwrap()
-        .abs()
-        .unwrap()
-        .max_all()
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap();
+    let gap = max_gap(&ours, &candle);
     assert!(gap < 1e-5, "{gap}");
 
     let var = p.get("w").unwrap().clone();
@@ -438,14 +434,7 @@ fn adamw_follows_pytorchs_adamw_step_by_step() {
             let theirs = reference[&format!("{name}.after{step}")]
                 .flatten_all()
                 .unwrap();
-            let gap = (ours - theirs)
-                .unwrap()
-                .abs()
-                .unwrap()
-                .max_all()
-                .unwrap()
-                .to_scalar::<f32>()
-                .unwrap();
+            let gap = max_gap(&ours, &theirs);
             // The same update in another order of f32 operations (PyTorch lerps the first
             // moment and divides by √v / √(1 − β₂ᵗ)): a few ulps of values below 1.
             assert!(gap < 1e-6, "step {step}, {name}: differs by {gap}");
