@@ -19,12 +19,16 @@ error, and the others go on.
 Prints, at 1 and 2 threads (`torch.set_num_threads`), the median forward (with the loss),
 forward + backward and whole-step times and the batch-1 forward (no gradient) of each way, the
 table against the criterion estimates of the same `cargo xtask bench` run
-(`unet_train/<part>/<threads>`), ours against the fastest PyTorch way, and the heaviest ops of
-the fastest way's step at 2 threads (torch.profiler).
+(`unet_train/<part>/<threads>`), ours against the fastest PyTorch way; the step's achieved
+rate against the machine's (the operation count and the GEMMs of the same criterion run,
+`unet_train/flops.json` and `gemm/<threads>`), with PyTorch's own count of the twin's step
+(`FlopCounterMode`) beside ours; and the heaviest ops of the fastest way's step at 2 threads
+(torch.profiler).
 """
 
 import argparse
 import copy
+import json
 import math
 import os
 import platform
@@ -223,6 +227,46 @@ def print_table(results, ours, threads):
     return fastest
 
 
+def twin_flops(base, data):
+    """PyTorch's own count of the twin's forward and backward (FlopCounterMode), in FLOPs."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    x, k, target, _, _ = data
+    net = copy.deepcopy(base)
+    with FlopCounterMode(display=False) as counter:
+        F.mse_loss(net(x, k), target).backward()
+    return counter.get_total_flops()
+
+
+def print_rates(criterion, ours, twin, fastest):
+    """The step's achieved rate against the GEMM rate of the same run, ours and PyTorch's fastest."""
+    path = os.path.join(criterion.directory, "unet_train", "flops.json")
+    if not os.path.exists(path) or os.path.getmtime(path) < criterion.since:
+        print("\nstep's rate: no operation count from this run (unet_train/flops.json): run `cargo xtask bench`")
+        return
+    with open(path) as f:
+        flops = json.load(f)
+    step = flops["forward"] + flops["backward"] + flops["optimiser"]
+    print(f"\nThe step's operations (TemporalUnet::step_flops, the matrix products): {step / 1e9:.3f} GFLOP "
+          f"(forward {flops['forward'] / 1e9:.3f}, backward {flops['backward'] / 1e9:.3f}, "
+          f"AdamW {flops['optimiser'] / 1e9:.4f}); PyTorch's FlopCounterMode of the twin's forward + "
+          f"backward: {twin / 1e9:.3f} GFLOP (the chains' own gradient, which ours counts, left out)")
+    print("| threads | GEMM rate (1024³, gemm crate) | ours: step | GFLOP/s | of the GEMM rate | "
+          "PyTorch's fastest: step | GFLOP/s | of the GEMM rate |")
+    print("|---|---|---|---|---|---|---|---|")
+    for threads in (1, 2):
+        gemm = criterion.seconds(f"gemm/{threads}")
+        mine = ours[threads].get("step")
+        if gemm is None or mine is None:
+            print(f"| {threads} | missing or stale: run `cargo xtask bench` | | | | | | |")
+            continue
+        rate = threads * flops["gemm"] / gemm
+        name, theirs = fastest[threads]
+        print(f"| {threads} | {rate / 1e9:.1f} GFLOP/s | {mine * 1e3:.2f} ms | {step / mine / 1e9:.1f} | "
+              f"**{step / mine / rate:.0%}** | {theirs * 1e3:.2f} ms ({name}) | {step / theirs / 1e9:.1f} | "
+              f"{step / theirs / rate:.0%} |")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     timing.add_arguments(parser)
@@ -237,7 +281,7 @@ def main():
     k = torch.arange(BATCH, dtype=torch.float32)
     data = (x, k, target, x[:1].clone(), k[:1].clone())
     parameters = sum(p.numel() for p in base.parameters())
-    fastest = {}
+    fastest, ours_by_threads = {}, {}
     for threads in (1, 2):
         torch.set_num_threads(threads)
         results, compile_seconds = time_ways(base, data, args.repeats)
@@ -247,14 +291,16 @@ def main():
               f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__} "
               f"({torch.get_num_threads()} threads, kernels {torch.backends.cpu.get_cpu_capability()}), "
               f"{time.strftime('%Y-%m-%d')}")
-        fastest[threads] = print_table(results, ours, threads)
+        name = print_table(results, ours, threads)
+        fastest[threads], ours_by_threads[threads] = (name, results[name]["step"]), ours
         if compile_seconds is not None:
             print(f"\ntorch.compile's first calls (compiling the training and the no-gradient graphs), "
                   f"outside the figures above: {compile_seconds:.1f} s at {threads} thread(s)")
+    print_rates(criterion, ours_by_threads, twin_flops(base, data), fastest)
     criterion.report()
 
     torch.set_num_threads(2)
-    name = fastest[2]
+    name = fastest[2][0]
     torch._dynamo.reset()
     way = Way(base, name.split(", ")[1].split(" ")[0], compiled=name.startswith("compiled"))
     step = way.calls(data)["step"]

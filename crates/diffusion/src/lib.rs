@@ -91,4 +91,4 @@ pub use scene::{
 };
 pub use schedule::{NoiseSchedule, ScheduleConfig};
 pub use train::{DiffusionTrainer, KIND, LrSchedule, TrainConfig, check_batch_and_ema, export};
-pub use unet::{TemporalUnet, UnetConfig};
+pub use unet::{ADAMW_FLOPS, StepFlops, TemporalUnet, UnetConfig};

@@ -408,3 +408,33 @@ fn the_anchor_net_has_as_many_parameters_as_its_pytorch_twin() {
         .unwrap()[0];
     assert_eq!(ours, theirs as usize);
 }
+
+#[test]
+fn the_step_flops_count_every_product_of_a_small_net() {
+    // Counted by hand, multiply-adds × 2: the time MLP 256; down level 0 (length 4) 704 + 832;
+    // level 1 (length 2) 1,408 + 1,664; the middle 2 × 1,664; up level 1 (length 2) 2,944 +
+    // 1,664; up level 0 (length 4) 1,984 + 832; the head 448.
+    let config = UnetConfig {
+        state_dim: 2,
+        local_dim: 0,
+        global_dim: 0,
+        dim: 4,
+        dim_mults: vec![1, 2],
+        kernel: 3,
+        groups: 2,
+    };
+    let unet = TemporalUnet::new(&config, Params::new(0, &Device::Cpu)).unwrap();
+    let parameters: usize = unet
+        .params()
+        .vars()
+        .map(|(_, v)| v.as_tensor().elem_count())
+        .sum();
+    for batch in [1, 3] {
+        let flops = unet.step_flops(batch, 4);
+        assert_eq!(flops.forward, 16_064.0 * batch as f64);
+        assert_eq!(flops.backward, 2.0 * flops.forward);
+        assert_eq!(flops.optimiser, 15.0 * parameters as f64);
+    }
+    // A length that halves unevenly: 5 → 3 and back.
+    assert!(unet.step_flops(1, 5).forward > unet.step_flops(1, 4).forward);
+}

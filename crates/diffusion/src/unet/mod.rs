@@ -15,6 +15,7 @@
 //! scene feature), the per-position conditioning `[B, C_l, M]` (the previous level's encoded
 //! and interpolated chain); the output is ε̂, `[B, D, M]`.
 
+mod flops;
 mod layers;
 mod op;
 mod program;
@@ -30,6 +31,8 @@ use crate::error::{DiffusionError, Result};
 use layers::{ConvBlock, Convolution, Dense, Norm, Residual, Slot};
 use op::UnetOp;
 use program::Program;
+
+pub use flops::{ADAMW_FLOPS, StepFlops};
 
 /// The network's shape; the defaults are the project's anchor net.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -292,6 +295,17 @@ impl TemporalUnet {
     /// The configuration.
     pub fn config(&self) -> &UnetConfig {
         &self.config
+    }
+
+    /// The floating-point operations of one training step on a batch of `batch` chains of
+    /// `length` states: forward, backward and AdamW (see [`StepFlops`]).
+    pub fn step_flops(&self, batch: usize, length: usize) -> StepFlops {
+        let forward = self.program.forward_flops(batch, length);
+        StepFlops {
+            forward,
+            backward: 2.0 * forward,
+            optimiser: ADAMW_FLOPS * self.program.sizes.iter().sum::<usize>() as f64,
+        }
     }
 
     /// The trainable parameters.
