@@ -193,6 +193,8 @@ def time_ways(base, data, repeats):
         except Exception as error:  # a way PyTorch cannot run here is reported, not dropped
             results[way.name] = error
     eager = {name: t for name, t in results.items() if isinstance(t, dict)}
+    if not eager:
+        raise RuntimeError(f"every eager way failed: {results}")
     fastest = min(eager, key=lambda name: part(eager[name], "step", "forward_backward"))
     optimiser = fastest.split(", ")[1].split(" ")[0]
     torch._dynamo.reset()
