@@ -4,7 +4,8 @@
 //!
 //! The count is the matrix products': every convolution and linear layer, a multiply-add
 //! counted as 2. The element-wise work (GroupNorm, Mish, FiLM, the resamplings, biases) is
-//! left out, as in the usual model-FLOPs convention; it is a few percent of the products.
+//! left out, as in the usual model-FLOPs convention (it is not counted here; the profile in
+//! docs/benchmarks.md gives its share of the time).
 
 use super::layers::{Convolution, Dense, Residual};
 use super::program::Program;
