@@ -1,12 +1,20 @@
-//! A 3-D convolution (any stride, zero padding) as unfold + one matrix product, like
-//! [`conv1d`](crate::conv1d): candle 0.11 has no `conv3d`. The unfolding (im2col over volumes)
-//! is one op whose backward folds the gradient back (col2im); the product is a single GEMM
-//! over every output voxel of every sample, whose gradients candle derives.
+//! A 3-D convolution (any stride, zero padding) as one fused op: candle 0.11 has no `conv3d`.
+//! Per sample, the windows are unfolded (im2col over the volume) and multiplied by the weight
+//! read in place as `[C_out, C_in·k³]`, the product landing in the output's `[C_out, voxels]`
+//! layout with the bias added; the backward pass folds the windows' gradient back (col2im)
+//! and sums the weight's and the bias's over fixed chunks of samples, in order, so that the
+//! bits do not depend on the thread count. Samples run in parallel on the current rayon pool.
 
-use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
+use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
+use rayon::prelude::*;
 
+use crate::cpu::{View, matmul};
 use crate::error::{NnError, Result};
 use crate::kernel::contiguous_f32;
+
+/// Samples whose weight and bias gradients one task sums (fixed, for the same bits whatever
+/// the thread count).
+const CHUNK: usize = 4;
 
 /// y = W ∗ x + b for `x` `[B, C_in, D, H, W]`, `weight` `[C_out, C_in, k_d, k_h, k_w]`, `bias`
 /// `[C_out]`, sampling every `stride`-th voxel of the input padded with `padding` zeros on
@@ -18,7 +26,7 @@ pub fn conv3d(
     stride: usize,
     padding: usize,
 ) -> Result<Tensor> {
-    let (batch, inputs, d, h, w) = x.dims5()?;
+    let (_, inputs, d, h, w) = x.dims5()?;
     let (outputs, weight_inputs, kd, kh, kw) = weight.dims5()?;
     if weight_inputs != inputs || stride == 0 {
         return Err(NnError::Shape(format!(
@@ -31,18 +39,23 @@ pub fn conv3d(
         stride,
         padding,
     };
-    let out = windows.output()?;
-    let columns = x.contiguous()?.apply_op1(Unfold(windows))?;
-    let flat = weight.reshape((outputs, inputs * kd * kh * kw))?;
-    let y = columns
-        .matmul(&flat.t()?)?
-        .reshape((batch, out.iter().product::<usize>(), outputs))?
-        .transpose(1, 2)?
-        .reshape((batch, outputs, out[0], out[1], out[2]))?;
-    Ok(match bias {
-        Some(b) => y.broadcast_add(&b.reshape((1, outputs, 1, 1, 1))?)?,
-        None => y,
-    })
+    windows.output()?;
+    let zeros;
+    let bias = match bias {
+        Some(b) if b.dims() == [outputs] => b.contiguous()?,
+        Some(b) => {
+            return Err(NnError::Shape(format!(
+                "conv3d: a bias of {:?} for {outputs} output channels",
+                b.dims()
+            )));
+        }
+        None => {
+            zeros = Tensor::zeros(outputs, candle_core::DType::F32, x.device())?;
+            zeros
+        }
+    };
+    Ok(x.contiguous()?
+        .apply_op3(&weight.contiguous()?, &bias, Conv3d(windows))?)
 }
 
 /// Where the convolution's windows fall in the input.
@@ -71,42 +84,48 @@ impl Windows {
         Ok(out)
     }
 
-    /// Calls `f(column, voxel)` for every element of the unfolded matrix
-    /// `[B·D'·H'·W', C·k_d·k_h·k_w]` that reads an input voxel (not padding): its flat index,
-    /// and the flat index of the voxel in the contiguous `[B, C, D, H, W]` input. Row
-    /// ((b·D' + i)·H' + j)·W' + l holds, at column ((c·k_d + a)·k_h + e)·k_w + f, the voxel
-    /// (i·s + a − p, j·s + e − p, l·s + f − p) of channel c: the weight's layout.
-    fn visit(&self, batch: usize, channels: usize, mut f: impl FnMut(usize, usize)) {
+    /// The output positions along an axis of `n` inputs and `outputs` outputs whose tap `k`
+    /// reads an input (not padding): o·stride + k − padding in 0..n.
+    fn inside(&self, k: usize, n: usize, outputs: usize) -> std::ops::Range<usize> {
+        let (s, p) = (self.stride, self.padding);
+        let first = p.saturating_sub(k).div_ceil(s);
+        let end = if n + p > k {
+            ((n - 1 + p - k) / s + 1).min(outputs)
+        } else {
+            0
+        };
+        first..end.max(first)
+    }
+
+    /// Calls `f(column, voxel, n)` for every run of one sample's unfolded windows, transposed,
+    /// `[C·k_d·k_h·k_w, D'·H'·W']`, that reads input voxels: elements column … column + n − 1
+    /// read the voxels voxel, voxel + stride, … of the sample's contiguous `[C, D, H, W]` input.
+    /// Row ((c·k_d + a)·k_h + e)·k_w + g (the weight's layout) holds, at column (i·H' + j)·W'
+    /// + l, the voxel (i·s + a − p, j·s + e − p, l·s + g − p) of channel c; the rest is padding.
+    fn runs(&self, channels: usize, mut f: impl FnMut(usize, usize, usize)) {
         let Ok(out) = self.output() else { return };
         let [kd, kh, kw] = self.kernel;
         let [d, h, w] = self.input;
-        let taps = kd * kh * kw;
-        let cols = channels * taps;
-        let source = |o: usize, k: usize, n: usize| {
-            (o * self.stride + k)
-                .checked_sub(self.padding)
-                .filter(|&s| s < n)
-        };
-        let mut row = 0;
-        for b in 0..batch {
-            for i in 0..out[0] {
-                for j in 0..out[1] {
-                    for l in 0..out[2] {
-                        for c in 0..channels {
-                            let volume = (b * channels + c) * d * h * w;
-                            for a in 0..kd {
-                                let Some(z) = source(i, a, d) else { continue };
-                                for e in 0..kh {
-                                    let Some(y) = source(j, e, h) else { continue };
-                                    for g in 0..kw {
-                                        let Some(x) = source(l, g, w) else { continue };
-                                        let column = c * taps + (a * kh + e) * kw + g;
-                                        f(row * cols + column, volume + (z * h + y) * w + x);
-                                    }
-                                }
+        let (s, p) = (self.stride, self.padding);
+        let voxels = out.iter().product::<usize>();
+        for c in 0..channels {
+            for a in 0..kd {
+                for e in 0..kh {
+                    for g in 0..kw {
+                        let row = ((c * kd + a) * kh + e) * kw + g;
+                        let ls = self.inside(g, w, out[2]);
+                        if ls.is_empty() {
+                            continue;
+                        }
+                        for i in self.inside(a, d, out[0]) {
+                            let z = i * s + a - p;
+                            for j in self.inside(e, h, out[1]) {
+                                let y = j * s + e - p;
+                                let column = row * voxels + (i * out[1] + j) * out[2] + ls.start;
+                                let voxel = ((c * d + z) * h + y) * w + ls.start * s + g - p;
+                                f(column, voxel, ls.len());
                             }
                         }
-                        row += 1;
                     }
                 }
             }
@@ -114,60 +133,175 @@ impl Windows {
     }
 }
 
-/// `[B, C, D, H, W]` ↦ the windows `[B·D'·H'·W', C·k_d·k_h·k_w]` (zero where they read padding).
-struct Unfold(Windows);
+/// The convolution's shapes for one call: channels and voxels per sample.
+struct Sizes {
+    channels: usize,
+    outputs: usize,
+    /// Input voxels per channel.
+    voxels: usize,
+    /// Output voxels per channel.
+    out: usize,
+    /// Columns of the unfolded windows: C_in · k_d · k_h · k_w.
+    columns: usize,
+}
 
-impl CustomOp1 for Unfold {
+impl Windows {
+    fn sizes(&self, x: &Layout, weight: &Layout) -> candle_core::Result<Sizes> {
+        let (_, channels, ..) = x.shape().dims5()?;
+        let outputs = weight.shape().dims()[0];
+        let out = self.output().map_err(candle_core::Error::wrap)?;
+        Ok(Sizes {
+            channels,
+            outputs,
+            voxels: self.input.iter().product(),
+            out: out.iter().product(),
+            columns: channels * self.kernel.iter().product::<usize>(),
+        })
+    }
+
+    /// One sample's windows, transposed, `[C·k³, D'·H'·W']` (zero where they read padding).
+    fn unfold(&self, x: &[f32], sizes: &Sizes) -> Vec<f32> {
+        let mut columns = vec![0f32; sizes.out * sizes.columns];
+        self.runs(sizes.channels, |column, voxel, n| {
+            let x = x[voxel..].iter().step_by(self.stride);
+            columns[column..column + n]
+                .iter_mut()
+                .zip(x)
+                .for_each(|(c, &x)| *c = x);
+        });
+        columns
+    }
+
+    /// The adjoint of [`Windows::unfold`]: adds each window element's gradient to the voxel it
+    /// read.
+    fn fold(&self, columns: &[f32], sizes: &Sizes, dx: &mut [f32]) {
+        self.runs(sizes.channels, |column, voxel, n| {
+            let dx = dx[voxel..].iter_mut().step_by(self.stride);
+            dx.zip(&columns[column..column + n])
+                .for_each(|(d, &c)| *d += c);
+        });
+    }
+}
+
+/// (x, W, b) ↦ y.
+struct Conv3d(Windows);
+
+impl CustomOp3 for Conv3d {
     fn name(&self) -> &'static str {
-        "subdiff-unfold3d"
+        "subdiff-conv3d"
     }
 
     fn cpu_fwd(
         &self,
-        storage: &CpuStorage,
-        layout: &Layout,
+        xs: &CpuStorage,
+        xl: &Layout,
+        ws: &CpuStorage,
+        wl: &Layout,
+        bs: &CpuStorage,
+        bl: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let (batch, channels, ..) = layout.shape().dims5()?;
-        let x = contiguous_f32(storage, layout, "unfold3d")?;
+        let x = contiguous_f32(xs, xl, "conv3d")?;
+        let weight = contiguous_f32(ws, wl, "conv3d weight")?;
+        let bias = contiguous_f32(bs, bl, "conv3d bias")?;
+        let sizes = self.0.sizes(xl, wl)?;
+        let batch = xl.shape().dims()[0];
+        let mut y = vec![0f32; batch * sizes.outputs * sizes.out];
+        let w = View::row_major(weight, sizes.outputs, sizes.columns);
+        y.par_chunks_mut((sizes.outputs * sizes.out).max(1))
+            .zip(x.par_chunks(sizes.channels * sizes.voxels))
+            .for_each(|(y, x)| {
+                let columns = self.0.unfold(x, &sizes);
+                matmul(
+                    y,
+                    w,
+                    View::row_major(&columns, sizes.columns, sizes.out),
+                    false,
+                );
+                for (row, &b) in y.chunks_exact_mut(sizes.out).zip(bias) {
+                    row.iter_mut().for_each(|v| *v += b);
+                }
+            });
         let out = self.0.output().map_err(candle_core::Error::wrap)?;
-        let rows = batch * out.iter().product::<usize>();
-        let cols = channels * self.0.kernel.iter().product::<usize>();
-        let mut columns = vec![0f32; rows * cols];
-        self.0
-            .visit(batch, channels, |column, voxel| columns[column] = x[voxel]);
-        Ok((CpuStorage::F32(columns), Shape::from((rows, cols))))
+        let shape = Shape::from((batch, sizes.outputs, out[0], out[1], out[2]));
+        Ok((CpuStorage::F32(y), shape))
     }
 
-    fn bwd(&self, x: &Tensor, _: &Tensor, grad: &Tensor) -> candle_core::Result<Option<Tensor>> {
-        let fold = Fold {
-            windows: self.0,
-            shape: x.shape().clone(),
-        };
-        Ok(Some(grad.contiguous()?.apply_op1_no_bwd(&fold)?))
+    fn bwd(
+        &self,
+        x: &Tensor,
+        weight: &Tensor,
+        bias: &Tensor,
+        _: &Tensor,
+        grad: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let all = x.apply_op3_no_bwd(weight, &grad.contiguous()?, &Conv3dGrad(self.0))?;
+        let (n_x, n_w) = (x.elem_count(), weight.elem_count());
+        let dx = all.narrow(0, 0, n_x)?.reshape(x.shape())?;
+        let dw = all.narrow(0, n_x, n_w)?.reshape(weight.shape())?;
+        let db = all.narrow(0, n_x + n_w, bias.elem_count())?;
+        Ok((Some(dx), Some(dw), Some(db)))
     }
 }
 
-/// The adjoint of [`Unfold`]: the windows' gradient summed back onto the voxels they read.
-struct Fold {
-    windows: Windows,
-    shape: Shape,
-}
+/// (x, W, dy) ↦ [dx, dW, db] flattened in one buffer.
+struct Conv3dGrad(Windows);
 
-impl CustomOp1 for Fold {
+impl CustomOp3 for Conv3dGrad {
     fn name(&self) -> &'static str {
-        "subdiff-fold3d"
+        "subdiff-conv3d-grad"
     }
 
     fn cpu_fwd(
         &self,
-        storage: &CpuStorage,
-        layout: &Layout,
+        xs: &CpuStorage,
+        xl: &Layout,
+        ws: &CpuStorage,
+        wl: &Layout,
+        gs: &CpuStorage,
+        gl: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let columns = contiguous_f32(storage, layout, "fold3d")?;
-        let (batch, channels, ..) = self.shape.dims5()?;
-        let mut x = vec![0f32; self.shape.elem_count()];
-        self.windows
-            .visit(batch, channels, |column, voxel| x[voxel] += columns[column]);
-        Ok((CpuStorage::F32(x), self.shape.clone()))
+        let x = contiguous_f32(xs, xl, "conv3d")?;
+        let weight = contiguous_f32(ws, wl, "conv3d weight")?;
+        let dy = contiguous_f32(gs, gl, "conv3d gradient")?;
+        let sizes = self.0.sizes(xl, wl)?;
+        let (per_x, per_y) = (sizes.channels * sizes.voxels, sizes.outputs * sizes.out);
+        let n_w = sizes.outputs * sizes.columns;
+        let w = View::row_major(weight, sizes.outputs, sizes.columns);
+        let mut dx = vec![0f32; x.len()];
+        // Per chunk of samples: its dx slices, and its sums of dW and db.
+        let sums: Vec<Vec<f32>> = dx
+            .par_chunks_mut((CHUNK * per_x).max(1))
+            .zip(x.par_chunks(CHUNK * per_x))
+            .zip(dy.par_chunks(CHUNK * per_y))
+            .map(|((dx, x), dy)| {
+                let mut sums = vec![0f32; n_w + sizes.outputs];
+                let (dw, db) = sums.split_at_mut(n_w);
+                let mut dcolumns = vec![0f32; sizes.out * sizes.columns];
+                for ((dx, x), dy) in dx
+                    .chunks_exact_mut(per_x)
+                    .zip(x.chunks_exact(per_x))
+                    .zip(dy.chunks_exact(per_y))
+                {
+                    let columns = self.0.unfold(x, &sizes);
+                    let dy = View::row_major(dy, sizes.outputs, sizes.out);
+                    let windows = View::row_major(&columns, sizes.columns, sizes.out);
+                    matmul(dw, dy, windows.t(), true);
+                    for (d, row) in db.iter_mut().zip(dy.data.chunks_exact(sizes.out)) {
+                        *d += row.iter().sum::<f32>();
+                    }
+                    matmul(&mut dcolumns, w.t(), dy, false);
+                    self.0.fold(&dcolumns, &sizes, dx);
+                }
+                sums
+            })
+            .collect();
+        let mut out = dx;
+        let mut totals = vec![0f32; n_w + sizes.outputs];
+        for sum in &sums {
+            totals.iter_mut().zip(sum).for_each(|(t, s)| *t += s);
+        }
+        out.extend_from_slice(&totals);
+        let len = out.len();
+        Ok((CpuStorage::F32(out), Shape::from(len)))
     }
 }

@@ -97,3 +97,55 @@ fn conv3d_gradients_match_finite_differences_and_bad_shapes_are_errors() {
     let two = Tensor::zeros((1, 2, 5, 5, 5), candle_core::DType::F32, &Device::Cpu).unwrap();
     assert!(conv3d(&two, &w, Some(&b), 1, 1).is_err());
 }
+
+#[test]
+fn conv3d_gives_the_same_bits_on_any_thread_count_and_without_a_bias() {
+    // Seven samples: one chunk of the gradient's sums and a partial one.
+    let device = Device::Cpu;
+    let values = |n: usize, scale: f32| -> Vec<f32> {
+        (0..n)
+            .map(|i| ((i * 37 % 101) as f32 / 50.0 - 1.0) * scale)
+            .collect()
+    };
+    let x = Tensor::from_vec(values(7 * 2 * 6 * 5 * 4, 1.0), (7, 2, 6, 5, 4), &device).unwrap();
+    let w = Tensor::from_vec(values(3 * 2 * 27, 0.3), (3, 2, 3, 3, 3), &device).unwrap();
+    let b = Tensor::new(&[0.1f32, -0.2, 0.3], &device).unwrap();
+    let run = |threads: usize, bias: bool| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let (xv, wv, bv) = (
+                Var::from_tensor(&x).unwrap(),
+                Var::from_tensor(&w).unwrap(),
+                Var::from_tensor(&b).unwrap(),
+            );
+            let bias = bias.then(|| bv.as_tensor());
+            let y = conv3d(xv.as_tensor(), wv.as_tensor(), bias, 2, 1).unwrap();
+            let grads = y.sqr().unwrap().sum_all().unwrap().backward().unwrap();
+            let mut out = vec![y.flatten_all().unwrap().to_vec1::<f32>().unwrap()];
+            for v in [&xv, &wv, &bv] {
+                if let Some(g) = grads.get(v.as_tensor()) {
+                    out.push(g.flatten_all().unwrap().to_vec1::<f32>().unwrap());
+                }
+            }
+            out
+        })
+    };
+    let one = run(1, true);
+    assert_eq!(one.len(), 4, "gradients of x, the weight and the bias");
+    assert_eq!(one, run(3, true), "1 thread against 3");
+    // Without a bias: the same output less the bias, and no bias gradient to find.
+    let unbiased = run(2, false);
+    assert_eq!(unbiased.len(), 3);
+    let outputs = one[0].len() / 7 / 3;
+    for (i, (&with, &without)) in one[0].iter().zip(&unbiased[0]).enumerate() {
+        let channel = i / outputs % 3;
+        let bias = [0.1f32, -0.2, 0.3][channel];
+        assert!(
+            (with - bias - without).abs() < 1e-5,
+            "[{i}] {with} − {bias} ≠ {without}"
+        );
+    }
+}
