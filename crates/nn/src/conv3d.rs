@@ -10,11 +10,11 @@ use rayon::prelude::*;
 
 use crate::cpu::{View, matmul};
 use crate::error::{NnError, Result};
-use crate::kernel::contiguous_f32;
+use crate::kernel::{contiguous_f32, pack_gradients, unpack_gradients};
 
-/// Samples whose weight and bias gradients one task sums (fixed, for the same bits whatever
-/// the thread count).
-const CHUNK: usize = 4;
+/// Samples one task unfolds and multiplies at once, and whose weight and bias gradients it
+/// sums (fixed, for the same bits whatever the thread count).
+const CHUNK: usize = 8;
 
 /// y = W ∗ x + b for `x` `[B, C_in, D, H, W]`, `weight` `[C_out, C_in, k_d, k_h, k_w]`, `bias`
 /// `[C_out]`, sampling every `stride`-th voxel of the input padded with `padding` zeros on
@@ -97,17 +97,17 @@ impl Windows {
         first..end.max(first)
     }
 
-    /// Calls `f(column, voxel, n)` for every run of one sample's unfolded windows, transposed,
-    /// `[C·k_d·k_h·k_w, D'·H'·W']`, that reads input voxels: elements column … column + n − 1
-    /// read the voxels voxel, voxel + stride, … of the sample's contiguous `[C, D, H, W]` input.
-    /// Row ((c·k_d + a)·k_h + e)·k_w + g (the weight's layout) holds, at column (i·H' + j)·W'
-    /// + l, the voxel (i·s + a − p, j·s + e − p, l·s + g − p) of channel c; the rest is padding.
-    fn runs(&self, channels: usize, mut f: impl FnMut(usize, usize, usize)) {
+    /// Calls `f(column, voxel, n)` for every run of one sample's unfolded windows, transposed
+    /// (`[C·k_d·k_h·k_w, D'·H'·W']`, rows `row_stride` apart), that reads input voxels: elements
+    /// column … column + n − 1 read the voxels voxel, voxel + stride, … of the sample's
+    /// contiguous `[C, D, H, W]` input. Row ((c·k_d + a)·k_h + e)·k_w + g (the weight's layout)
+    /// holds, at column (i·H' + j)·W' + l, the voxel (i·s + a − p, j·s + e − p, l·s + g − p) of
+    /// channel c; the rest is padding.
+    fn runs(&self, channels: usize, row_stride: usize, mut f: impl FnMut(usize, usize, usize)) {
         let Ok(out) = self.output() else { return };
         let [kd, kh, kw] = self.kernel;
         let [d, h, w] = self.input;
         let (s, p) = (self.stride, self.padding);
-        let voxels = out.iter().product::<usize>();
         for c in 0..channels {
             for a in 0..kd {
                 for e in 0..kh {
@@ -121,7 +121,8 @@ impl Windows {
                             let z = i * s + a - p;
                             for j in self.inside(e, h, out[1]) {
                                 let y = j * s + e - p;
-                                let column = row * voxels + (i * out[1] + j) * out[2] + ls.start;
+                                let column =
+                                    row * row_stride + (i * out[1] + j) * out[2] + ls.start;
                                 let voxel = ((c * d + z) * h + y) * w + ls.start * s + g - p;
                                 f(column, voxel, ls.len());
                             }
@@ -159,27 +160,63 @@ impl Windows {
         })
     }
 
-    /// One sample's windows, transposed, `[C·k³, D'·H'·W']` (zero where they read padding).
-    fn unfold(&self, x: &[f32], sizes: &Sizes) -> Vec<f32> {
-        let mut columns = vec![0f32; sizes.out * sizes.columns];
-        self.runs(sizes.channels, |column, voxel, n| {
-            let x = x[voxel..].iter().step_by(self.stride);
-            columns[column..column + n]
-                .iter_mut()
-                .zip(x)
-                .for_each(|(c, &x)| *c = x);
+    /// Where one sample's windows, transposed (`[C·k³, D'·H'·W']`), read the sample's
+    /// `[C, D, H, W]` input: a voxel's index per element, [`PADDING`] where it reads padding.
+    fn sources(&self, sizes: &Sizes) -> Vec<u32> {
+        let mut sources = vec![PADDING; sizes.columns * sizes.out];
+        self.runs(sizes.channels, sizes.out, |column, voxel, len| {
+            for (k, source) in sources[column..column + len].iter_mut().enumerate() {
+                *source = (voxel + k * self.stride) as u32;
+            }
         });
-        columns
+        sources
     }
+}
 
-    /// The adjoint of [`Windows::unfold`]: adds each window element's gradient to the voxel it
-    /// read.
-    fn fold(&self, columns: &[f32], sizes: &Sizes, dx: &mut [f32]) {
-        self.runs(sizes.channels, |column, voxel, n| {
-            let dx = dx[voxel..].iter_mut().step_by(self.stride);
-            dx.zip(&columns[column..column + n])
-                .for_each(|(d, &c)| *d += c);
-        });
+/// A window element that reads padding (zero) in [`Windows::sources`].
+const PADDING: u32 = u32::MAX;
+
+/// The windows of `n` samples `x` (`[n, C, D, H, W]`) side by side, transposed: `[C·k³,
+/// n·D'·H'·W']`, sample s's in columns s·D'·H'·W' onwards, read through `sources`.
+fn unfold(x: &[f32], sources: &[u32], sizes: &Sizes) -> Vec<f32> {
+    let n = x.len() / (sizes.channels * sizes.voxels).max(1);
+    let mut columns = vec![0f32; sizes.columns * n * sizes.out];
+    for (row, sources) in columns
+        .chunks_exact_mut((n * sizes.out).max(1))
+        .zip(sources.chunks_exact(sizes.out.max(1)))
+    {
+        for (part, x) in row
+            .chunks_exact_mut(sizes.out)
+            .zip(x.chunks_exact(sizes.channels * sizes.voxels))
+        {
+            for (c, &source) in part.iter_mut().zip(sources) {
+                if source != PADDING {
+                    *c = x[source as usize];
+                }
+            }
+        }
+    }
+    columns
+}
+
+/// The adjoint of [`unfold`]: adds each window element's gradient to the voxel it read, `dx`
+/// `[n, C, D, H, W]`.
+fn fold(columns: &[f32], sources: &[u32], sizes: &Sizes, dx: &mut [f32]) {
+    let n = dx.len() / (sizes.channels * sizes.voxels).max(1);
+    for (row, sources) in columns
+        .chunks_exact((n * sizes.out).max(1))
+        .zip(sources.chunks_exact(sizes.out.max(1)))
+    {
+        for (part, dx) in row
+            .chunks_exact(sizes.out)
+            .zip(dx.chunks_exact_mut(sizes.channels * sizes.voxels))
+        {
+            for (&c, &source) in part.iter().zip(sources) {
+                if source != PADDING {
+                    dx[source as usize] += c;
+                }
+            }
+        }
     }
 }
 
@@ -207,18 +244,22 @@ impl CustomOp3 for Conv3d {
         let batch = xl.shape().dims()[0];
         let mut y = vec![0f32; batch * sizes.outputs * sizes.out];
         let w = View::row_major(weight, sizes.outputs, sizes.columns);
-        y.par_chunks_mut((sizes.outputs * sizes.out).max(1))
-            .zip(x.par_chunks(sizes.channels * sizes.voxels))
+        let sources = self.0.sources(&sizes);
+        let per_y = sizes.outputs * sizes.out;
+        y.par_chunks_mut((CHUNK * per_y).max(1))
+            .zip(x.par_chunks((CHUNK * sizes.channels * sizes.voxels).max(1)))
             .for_each(|(y, x)| {
-                let columns = self.0.unfold(x, &sizes);
-                matmul(
-                    y,
-                    w,
-                    View::row_major(&columns, sizes.columns, sizes.out),
-                    false,
-                );
-                for (row, &b) in y.chunks_exact_mut(sizes.out).zip(bias) {
-                    row.iter_mut().for_each(|v| *v += b);
+                let n = y.len() / per_y.max(1);
+                let columns = unfold(x, &sources, &sizes);
+                let windows = View::row_major(&columns, sizes.columns, n * sizes.out);
+                // [C_out, n·voxels], then each sample's block to its place, with the bias.
+                let mut product = vec![0f32; n * per_y];
+                matmul(&mut product, w, windows, false);
+                for (o, (row, &b)) in product.chunks_exact(n * sizes.out).zip(bias).enumerate() {
+                    for (s, part) in row.chunks_exact(sizes.out).enumerate() {
+                        let y = &mut y[s * per_y + o * sizes.out..][..sizes.out];
+                        y.iter_mut().zip(part).for_each(|(y, &p)| *y = p + b);
+                    }
                 }
             });
         let out = self.0.output().map_err(candle_core::Error::wrap)?;
@@ -234,12 +275,8 @@ impl CustomOp3 for Conv3d {
         _: &Tensor,
         grad: &Tensor,
     ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let all = x.apply_op3_no_bwd(weight, &grad.contiguous()?, &Conv3dGrad(self.0))?;
-        let (n_x, n_w) = (x.elem_count(), weight.elem_count());
-        let dx = all.narrow(0, 0, n_x)?.reshape(x.shape())?;
-        let dw = all.narrow(0, n_x, n_w)?.reshape(weight.shape())?;
-        let db = all.narrow(0, n_x + n_w, bias.elem_count())?;
-        Ok((Some(dx), Some(dw), Some(db)))
+        let packed = x.apply_op3_no_bwd(weight, &grad.contiguous()?, &Conv3dGrad(self.0))?;
+        unpack_gradients(&packed, x, weight, bias)
     }
 }
 
@@ -267,41 +304,37 @@ impl CustomOp3 for Conv3dGrad {
         let (per_x, per_y) = (sizes.channels * sizes.voxels, sizes.outputs * sizes.out);
         let n_w = sizes.outputs * sizes.columns;
         let w = View::row_major(weight, sizes.outputs, sizes.columns);
+        let sources = self.0.sources(&sizes);
         let mut dx = vec![0f32; x.len()];
-        // Per chunk of samples: its dx slices, and its sums of dW and db.
+        // Per chunk of samples: its dx, and its sums of dW and db.
         let sums: Vec<Vec<f32>> = dx
             .par_chunks_mut((CHUNK * per_x).max(1))
-            .zip(x.par_chunks(CHUNK * per_x))
-            .zip(dy.par_chunks(CHUNK * per_y))
+            .zip(x.par_chunks((CHUNK * per_x).max(1)))
+            .zip(dy.par_chunks((CHUNK * per_y).max(1)))
             .map(|((dx, x), dy)| {
+                let n = dy.len() / per_y.max(1);
+                // dy as [C_out, n·voxels], the forward product's layout.
+                let mut dys = vec![0f32; n * per_y];
+                for (s, dy) in dy.chunks_exact(per_y).enumerate() {
+                    for (o, dy) in dy.chunks_exact(sizes.out).enumerate() {
+                        dys[(o * n + s) * sizes.out..][..sizes.out].copy_from_slice(dy);
+                    }
+                }
+                let dys = View::row_major(&dys, sizes.outputs, n * sizes.out);
+                let columns = unfold(x, &sources, &sizes);
+                let windows = View::row_major(&columns, sizes.columns, n * sizes.out);
                 let mut sums = vec![0f32; n_w + sizes.outputs];
                 let (dw, db) = sums.split_at_mut(n_w);
-                let mut dcolumns = vec![0f32; sizes.out * sizes.columns];
-                for ((dx, x), dy) in dx
-                    .chunks_exact_mut(per_x)
-                    .zip(x.chunks_exact(per_x))
-                    .zip(dy.chunks_exact(per_y))
-                {
-                    let columns = self.0.unfold(x, &sizes);
-                    let dy = View::row_major(dy, sizes.outputs, sizes.out);
-                    let windows = View::row_major(&columns, sizes.columns, sizes.out);
-                    matmul(dw, dy, windows.t(), true);
-                    for (d, row) in db.iter_mut().zip(dy.data.chunks_exact(sizes.out)) {
-                        *d += row.iter().sum::<f32>();
-                    }
-                    matmul(&mut dcolumns, w.t(), dy, false);
-                    self.0.fold(&dcolumns, &sizes, dx);
+                matmul(dw, dys, windows.t(), false);
+                for (d, row) in db.iter_mut().zip(dys.data.chunks_exact(n * sizes.out)) {
+                    *d = row.iter().sum::<f32>();
                 }
+                let mut dcolumns = columns;
+                matmul(&mut dcolumns, w.t(), dys, false);
+                fold(&dcolumns, &sources, &sizes, dx);
                 sums
             })
             .collect();
-        let mut out = dx;
-        let mut totals = vec![0f32; n_w + sizes.outputs];
-        for sum in &sums {
-            totals.iter_mut().zip(sum).for_each(|(t, s)| *t += s);
-        }
-        out.extend_from_slice(&totals);
-        let len = out.len();
-        Ok((CpuStorage::F32(out), Shape::from(len)))
+        Ok(pack_gradients(dx, &sums))
     }
 }

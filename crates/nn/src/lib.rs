@@ -15,6 +15,9 @@
 //! - [`conv1d`]: a 1-D convolution with correct kernel gradients for batches (candle 0.11's
 //!   CPU `conv1d` gets them wrong when the batch has more than one chain);
 //! - [`KernelLevel`]: the SIMD level the matrix products run on, which decides the last bits;
+//! - [`linear`]: a linear layer as one op, its bias gradient summed without candle's strided
+//!   reduction;
+//! - [`group_max`]: the maximum over each group's members, for set encoders;
 //! - [`conv3d`]: a 3-D convolution with any stride and zero padding, with its backward pass
 //!   (candle 0.11 has none), for encoders of voxel grids.
 //!
@@ -48,10 +51,12 @@ pub mod cpu;
 mod ema;
 mod error;
 mod kernel;
+mod linear;
 mod mlp;
 mod norm;
 mod normalizer;
 mod params;
+mod pool;
 mod simd;
 mod training;
 
@@ -61,9 +66,11 @@ pub use conv::conv1d;
 pub use conv3d::conv3d;
 pub use ema::Ema;
 pub use error::{NnError, Result};
+pub use linear::linear;
 pub use mlp::Mlp;
 pub use norm::group_norm;
 pub use normalizer::Normalizer;
 pub use params::Params;
+pub use pool::group_max;
 pub use simd::KernelLevel;
 pub use training::Training;

@@ -6,7 +6,7 @@
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
 use crate::error::{NnError, Result};
-use crate::kernel::contiguous_f32;
+use crate::kernel::{contiguous_f32, unpack_gradients};
 
 /// GroupNorm of `x` `[B, C, L]` with `groups` groups (C a multiple), affine `weight` and `bias`
 /// `[C]`.
@@ -90,16 +90,12 @@ impl CustomOp3 for GroupNorm {
         &self,
         x: &Tensor,
         weight: &Tensor,
-        _: &Tensor,
+        bias: &Tensor,
         _: &Tensor,
         grad: &Tensor,
     ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let channels = weight.elem_count();
-        let all = x.apply_op3_no_bwd(weight, &grad.contiguous()?, &GroupNormGrad(*self))?;
-        let dx = all.narrow(0, 0, x.elem_count())?.reshape(x.shape())?;
-        let dw = all.narrow(0, x.elem_count(), channels)?;
-        let db = all.narrow(0, x.elem_count() + channels, channels)?;
-        Ok((Some(dx), Some(dw), Some(db)))
+        let packed = x.apply_op3_no_bwd(weight, &grad.contiguous()?, &GroupNormGrad(*self))?;
+        unpack_gradients(&packed, x, weight, bias)
     }
 }
 

@@ -497,3 +497,81 @@ fn the_fused_adamw_is_bit_identical_to_candles_composition_of_it() {
         }
     }
 }
+
+#[test]
+fn fused_linear_matches_candles_composition_and_keeps_its_bits_on_any_thread_count() {
+    // 5,000 rows: two full chunks of the gradient's sums and a partial one.
+    let (x, w, b) = (
+        seeded(&[5000, 7], 21, 1.0),
+        seeded(&[5, 7], 22, 0.5),
+        seeded(&[5], 23, 0.5),
+    );
+    let g = seeded(&[5000, 5], 24, 1.0);
+    let run = |threads: usize, fused: bool| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let vars = [&x, &w, &b].map(|t| Var::from_tensor(t).unwrap());
+            let [xv, wv, bv] = &vars;
+            let y = if fused {
+                subdiff_nn::linear(xv.as_tensor(), wv.as_tensor(), bv.as_tensor()).unwrap()
+            } else {
+                let product = xv.as_tensor().matmul(&wv.as_tensor().t().unwrap());
+                product.unwrap().broadcast_add(bv.as_tensor()).unwrap()
+            };
+            let grads = (&y * &g).unwrap().sum_all().unwrap().backward().unwrap();
+            let mut out = vec![y];
+            out.extend(
+                vars.iter()
+                    .map(|v| grads.get(v.as_tensor()).unwrap().clone()),
+            );
+            out
+        })
+    };
+    let (fused, composed) = (run(1, true), run(1, false));
+    for (name, (a, b)) in ["y", "dx", "dW", "db"]
+        .iter()
+        .zip(fused.iter().zip(&composed))
+    {
+        let gap = max_gap(a, b);
+        assert!(gap < 2e-4, "{name}: {gap}");
+    }
+    let bits = |ts: &[Tensor]| -> Vec<Vec<f32>> {
+        ts.iter()
+            .map(|t| t.flatten_all().unwrap().to_vec1::<f32>().unwrap())
+            .collect()
+    };
+    assert_eq!(bits(&fused), bits(&run(3, true)), "1 thread against 3");
+    // A weight of the wrong width is an error, not a panic.
+    assert!(subdiff_nn::linear(&x, &seeded(&[5, 6], 1, 1.0), &b).is_err());
+}
+
+#[test]
+fn group_max_matches_candles_max_and_sends_a_tie_to_the_first_member() {
+    let x = Var::from_tensor(&seeded(&[6, 4, 3], 31, 1.0)).unwrap();
+    let g = seeded(&[6, 3], 32, 1.0);
+    let y = subdiff_nn::group_max(x.as_tensor()).unwrap();
+    let expected = x.as_tensor().max(1).unwrap();
+    assert_eq!(max_gap(&y, &expected), 0.0);
+    let ours = (&y * &g).unwrap().sum_all().unwrap().backward().unwrap();
+    let theirs = (&expected * &g)
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        .backward()
+        .unwrap();
+    let (ours, theirs) = (ours.get(x.as_tensor()), theirs.get(x.as_tensor()));
+    assert_eq!(max_gap(ours.unwrap(), theirs.unwrap()), 0.0);
+    // Two equal largest members: the gradient goes to the first alone.
+    let tied = Tensor::new(&[[[1f32], [3.0], [3.0]]], &Device::Cpu).unwrap();
+    let tied = Var::from_tensor(&tied).unwrap();
+    let tied_y = subdiff_nn::group_max(tied.as_tensor()).unwrap();
+    let grads = tied_y.sum_all().unwrap().backward().unwrap();
+    let dx = grads.get(tied.as_tensor()).unwrap();
+    assert_eq!(
+        dx.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+        [0.0, 1.0, 0.0]
+    );
+}

@@ -7,7 +7,7 @@
 
 use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
-use subdiff_nn::{Params, mish};
+use subdiff_nn::{Params, group_max, linear, mish};
 
 use super::sampling::{ball_query, farthest_point_sampling};
 use crate::error::{DiffusionError, Result};
@@ -108,7 +108,7 @@ impl Mlp {
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let mut x = x.clone();
         for (weight, bias) in &self.0 {
-            x = mish(&x.matmul(&weight.t()?)?.broadcast_add(bias)?)?;
+            x = mish(&linear(&x, weight, bias)?)?;
         }
         Ok(x)
     }
@@ -178,7 +178,7 @@ impl PointNet {
             let inputs = relative(&grouped, &centers, &device)?;
             let out = mlp.forward(&inputs.flatten_to(2)?)?;
             let width = out.dim(1)?;
-            feats = out.reshape((batch, m, k, width))?.max(2)?;
+            feats = group_max(&out.reshape((batch * m, k, width))?)?.reshape((batch, m, width))?;
             points = std::borrow::Cow::Owned(centers);
         }
         let m = points[0].len();
@@ -188,7 +188,7 @@ impl PointNet {
         let width = inputs.dim(2)?;
         let out = self.global.forward(&inputs.reshape((batch * m, width))?)?;
         let feature = out.dim(1)?;
-        Ok(out.reshape((batch, m, feature))?.max(1)?)
+        Ok(group_max(&out.reshape((batch, m, feature))?)?)
     }
 }
 
