@@ -2,6 +2,8 @@
 # The Python peers of the benchmarks, run after criterion in `cargo xtask bench`:
 #   run.sh rollout     mujoco.rollout on the batch of benches/rollout.rs
 #   run.sh unet_train  the PyTorch twin of crates/diffusion/benches/train_step.rs
+#   run.sh scene_encoders the PyTorch twin of the scene encoders of
+#                      crates/diffusion/benches/scene_step.rs (in unet_train's environment)
 #   run.sh python_mppi one MPPI command on the rope: subdiff (python/) against pytorch_mppi
 #                      over mujoco.rollout, both timed here (no criterion side)
 # Each peer has its own virtual environment in target/peer/<peer> (reused across runs; torch
@@ -13,20 +15,23 @@ set -euo pipefail
 since=$(date +%s)
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
-peer=${1:?usage: run.sh rollout|unet_train|python_mppi [args]}
+peer=${1:?usage: run.sh rollout|unet_train|scene_encoders|python_mppi [args]}
 shift
+# The environment a peer runs in: its own, but the PyTorch twins share one (torch is 5 GB).
+environment=$peer
 case "$peer" in
   rollout) args=(--root "$root") ;;
   unet_train) args=() ;;
+  scene_encoders) args=(); environment=unet_train ;;
   python_mppi) args=(--root "$root") ;;
-  *) echo "peer: unknown peer '$peer' (rollout, unet_train, python_mppi)" >&2; exit 2 ;;
+  *) echo "peer: unknown peer '$peer' (rollout, unet_train, scene_encoders, python_mppi)" >&2; exit 2 ;;
 esac
-venv="$root/target/peer/$peer"
+venv="$root/target/peer/$environment"
 python=${PYTHON:-python3}
 if [ ! -x "$venv/bin/python" ]; then
   "$python" -m venv "$venv" || { echo "peer: cannot create a virtual environment with $python (Debian: apt install python3-venv)" >&2; exit 1; }
 fi
-requirements="$here/$peer.requirements.txt"
+requirements="$here/$environment.requirements.txt"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$requirements" \
   || { echo "peer: pip could not install $requirements (is PyPI reachable?)" >&2; exit 1; }
 if [ "$peer" = python_mppi ]; then

@@ -216,7 +216,7 @@ fn peers(
         .context("the clock is before 1970")?
         .as_secs();
     let script = root.join("benches").join("peer").join("run.sh");
-    for peer in ["rollout", "unet_train", "python_mppi"] {
+    for peer in ["rollout", "unet_train", "scene_encoders", "python_mppi"] {
         let mut command = Command::new("bash");
         if capped {
             command.env("ATEN_CPU_CAPABILITY", "avx2");
