@@ -1,8 +1,11 @@
 //! Mish, x · tanh(softplus(x)), as one fused candle op (forward and backward each a single pass
-//! over the data, through [`crate::cpu::mish_forward`] and its backward). candle-nn's `mish` is
-//! a chain of elementwise ops whose gradient is NaN for large inputs (its softplus overflows).
+//! over the data, through [`crate::cpu::mish_forward`] and its backward, in parallel chunks on
+//! the current rayon pool: elementwise, so the same bits on any thread count). candle-nn's
+//! `mish` is a chain of elementwise ops whose gradient is NaN for large inputs (its softplus
+//! overflows).
 
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Shape, Tensor};
+use rayon::prelude::*;
 
 use crate::cpu::{mish_backward, mish_forward};
 use crate::error::Result;
@@ -12,6 +15,9 @@ use crate::kernel::{contiguous_f32, same_shape};
 pub fn mish(x: &Tensor) -> Result<Tensor> {
     Ok(x.contiguous()?.apply_op1(Mish)?)
 }
+
+/// Elements one task takes.
+const CHUNK: usize = 1 << 14;
 
 struct Mish;
 
@@ -27,7 +33,9 @@ impl CustomOp1 for Mish {
     ) -> candle_core::Result<(CpuStorage, Shape)> {
         let x = contiguous_f32(storage, layout, "mish")?;
         let mut y = vec![0f32; x.len()];
-        mish_forward(x, &mut y);
+        y.par_chunks_mut(CHUNK)
+            .zip(x.par_chunks(CHUNK))
+            .for_each(|(y, x)| mish_forward(x, y));
         Ok((CpuStorage::F32(y), layout.shape().clone()))
     }
 
@@ -55,7 +63,9 @@ impl CustomOp2 for MishGrad {
         let x = contiguous_f32(xs, xl, "mish")?;
         let g = contiguous_f32(gs, gl, "mish gradient")?;
         let mut dx = vec![0f32; x.len()];
-        mish_backward(x, g, &mut dx);
+        dx.par_chunks_mut(CHUNK)
+            .zip(x.par_chunks(CHUNK).zip(g.par_chunks(CHUNK)))
+            .for_each(|(dx, (x, g))| mish_backward(x, g, dx));
         Ok((CpuStorage::F32(dx), xl.shape().clone()))
     }
 }

@@ -179,21 +179,16 @@ const PADDING: u32 = u32::MAX;
 /// The windows of `n` samples `x` (`[n, C, D, H, W]`) side by side, transposed: `[C·k³,
 /// n·D'·H'·W']`, sample s's in columns s·D'·H'·W' onwards, read through `sources`.
 fn unfold(x: &[f32], sources: &[u32], sizes: &Sizes) -> Vec<f32> {
-    let n = x.len() / (sizes.channels * sizes.voxels).max(1);
-    let mut columns = vec![0f32; sizes.columns * n * sizes.out];
-    for (row, sources) in columns
-        .chunks_exact_mut((n * sizes.out).max(1))
-        .zip(sources.chunks_exact(sizes.out.max(1)))
-    {
-        for (part, x) in row
-            .chunks_exact_mut(sizes.out)
-            .zip(x.chunks_exact(sizes.channels * sizes.voxels))
-        {
-            for (c, &source) in part.iter_mut().zip(sources) {
-                if source != PADDING {
-                    *c = x[source as usize];
-                }
-            }
+    let samples: Vec<&[f32]> = x
+        .chunks_exact((sizes.channels * sizes.voxels).max(1))
+        .collect();
+    let mut columns = Vec::with_capacity(sizes.columns * samples.len() * sizes.out);
+    for row in sources.chunks_exact(sizes.out.max(1)) {
+        for x in &samples {
+            columns.extend(row.iter().map(|&source| match source {
+                PADDING => 0.0,
+                source => x[source as usize],
+            }));
         }
     }
     columns
@@ -275,13 +270,23 @@ impl CustomOp3 for Conv3d {
         _: &Tensor,
         grad: &Tensor,
     ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let packed = x.apply_op3_no_bwd(weight, &grad.contiguous()?, &Conv3dGrad(self.0))?;
-        unpack_gradients(&packed, x, weight, bias)
+        // The input's gradient only when it needs one (not for the raw volumes).
+        let input = x.track_op();
+        let op = Conv3dGrad {
+            windows: self.0,
+            input,
+        };
+        let packed = x.apply_op3_no_bwd(weight, &grad.contiguous()?, &op)?;
+        let (dx, dw, db) = unpack_gradients(&packed, x, weight, bias)?;
+        Ok((dx.filter(|_| input), dw, db))
     }
 }
 
-/// (x, W, dy) ↦ [dx, dW, db] flattened in one buffer.
-struct Conv3dGrad(Windows);
+/// (x, W, dy) ↦ [dx, dW, db] flattened in one buffer; dx left zero unless `input`.
+struct Conv3dGrad {
+    windows: Windows,
+    input: bool,
+}
 
 impl CustomOp3 for Conv3dGrad {
     fn name(&self) -> &'static str {
@@ -300,11 +305,11 @@ impl CustomOp3 for Conv3dGrad {
         let x = contiguous_f32(xs, xl, "conv3d")?;
         let weight = contiguous_f32(ws, wl, "conv3d weight")?;
         let dy = contiguous_f32(gs, gl, "conv3d gradient")?;
-        let sizes = self.0.sizes(xl, wl)?;
+        let sizes = self.windows.sizes(xl, wl)?;
         let (per_x, per_y) = (sizes.channels * sizes.voxels, sizes.outputs * sizes.out);
         let n_w = sizes.outputs * sizes.columns;
         let w = View::row_major(weight, sizes.outputs, sizes.columns);
-        let sources = self.0.sources(&sizes);
+        let sources = self.windows.sources(&sizes);
         let mut dx = vec![0f32; x.len()];
         // Per chunk of samples: its dx, and its sums of dW and db.
         let sums: Vec<Vec<f32>> = dx
@@ -329,9 +334,11 @@ impl CustomOp3 for Conv3dGrad {
                 for (d, row) in db.iter_mut().zip(dys.data.chunks_exact(n * sizes.out)) {
                     *d = row.iter().sum::<f32>();
                 }
-                let mut dcolumns = columns;
-                matmul(&mut dcolumns, w.t(), dys, false);
-                fold(&dcolumns, &sources, &sizes, dx);
+                if self.input {
+                    let mut dcolumns = columns;
+                    matmul(&mut dcolumns, w.t(), dys, false);
+                    fold(&dcolumns, &sources, &sizes, dx);
+                }
                 sums
             })
             .collect();

@@ -8,7 +8,7 @@ use candle_core::{Device, Tensor, Var};
 use subdiff_nn::conv3d;
 
 mod common;
-use common::max_gap;
+use common::{max_gap, on_threads};
 
 const REFERENCE: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -111,11 +111,7 @@ fn conv3d_gives_the_same_bits_on_any_thread_count_and_without_a_bias() {
     let w = Tensor::from_vec(values(3 * 2 * 27, 0.3), (3, 2, 3, 3, 3), &device).unwrap();
     let b = Tensor::new(&[0.1f32, -0.2, 0.3], &device).unwrap();
     let run = |threads: usize, bias: bool| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        on_threads(threads, || {
             let (xv, wv, bv) = (
                 Var::from_tensor(&x).unwrap(),
                 Var::from_tensor(&w).unwrap(),
@@ -148,4 +144,29 @@ fn conv3d_gives_the_same_bits_on_any_thread_count_and_without_a_bias() {
             "[{i}] {with} − {bias} ≠ {without}"
         );
     }
+}
+
+#[test]
+fn conv3d_leaves_out_the_gradient_of_an_input_that_needs_none() {
+    let tensors = reference();
+    let (x, w, b) = ["a.x", "a.weight", "a.bias"]
+        .map(|n| tensors[n].clone())
+        .into();
+    let wv = Var::from_tensor(&w).unwrap();
+    let y = conv3d(&x, wv.as_tensor(), Some(&b), 2, 1).unwrap();
+    let grads = y.sqr().unwrap().sum_all().unwrap().backward().unwrap();
+    assert!(grads.get(&x).is_none(), "a plain input has no gradient");
+    // The weight's gradient is the one a tracked input gets.
+    let xv = Var::from_tensor(&x).unwrap();
+    let tracked = conv3d(xv.as_tensor(), wv.as_tensor(), Some(&b), 2, 1).unwrap();
+    let both = tracked
+        .sqr()
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        .backward()
+        .unwrap();
+    assert!(both.get(xv.as_tensor()).is_some());
+    let (dw, dw_tracked) = (grads.get(wv.as_tensor()), both.get(wv.as_tensor()));
+    assert_eq!(max_gap(dw.unwrap(), dw_tracked.unwrap()), 0.0);
 }

@@ -6,7 +6,7 @@ use subdiff_nn::checkpoint::{self, Origin};
 use subdiff_nn::{AdamW, AdamWConfig, NnError, Normalizer, Params, mish};
 
 mod common;
-use common::max_gap;
+use common::{max_gap, on_threads};
 
 #[test]
 fn mish_matches_its_definition_and_keeps_finite_gradients_for_large_inputs() {
@@ -508,11 +508,7 @@ fn fused_linear_matches_candles_composition_and_keeps_its_bits_on_any_thread_cou
     );
     let g = seeded(&[5000, 5], 24, 1.0);
     let run = |threads: usize, fused: bool| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        on_threads(threads, || {
             let vars = [&x, &w, &b].map(|t| Var::from_tensor(t).unwrap());
             let [xv, wv, bv] = &vars;
             let y = if fused {
@@ -574,4 +570,31 @@ fn group_max_matches_candles_max_and_sends_a_tie_to_the_first_member() {
         dx.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
         [0.0, 1.0, 0.0]
     );
+}
+
+#[test]
+fn fused_group_norm_and_mish_keep_their_bits_on_any_thread_count() {
+    // 40,000 elements: several of Mish's parallel chunks, 20 groups of GroupNorm.
+    let x = seeded(&[5, 8, 1000], 41, 2.0);
+    let (w, b) = (seeded(&[8], 42, 1.0), seeded(&[8], 43, 1.0));
+    let g = seeded(&[5, 8, 1000], 44, 1.0);
+    let run = |threads: usize| {
+        on_threads(threads, || {
+            let vars = [&x, &w, &b].map(|t| Var::from_tensor(t).unwrap());
+            let [xv, wv, bv] = &vars;
+            let normed =
+                subdiff_nn::group_norm(xv.as_tensor(), wv.as_tensor(), bv.as_tensor(), 4, 1e-5);
+            let y = mish(&normed.unwrap()).unwrap();
+            let grads = (&y * &g).unwrap().sum_all().unwrap().backward().unwrap();
+            let mut out = vec![y];
+            out.extend(
+                vars.iter()
+                    .map(|v| grads.get(v.as_tensor()).unwrap().clone()),
+            );
+            out.iter()
+                .map(|t| t.flatten_all().unwrap().to_vec1::<f32>().unwrap())
+                .collect::<Vec<_>>()
+        })
+    };
+    assert_eq!(run(1), run(3));
 }
