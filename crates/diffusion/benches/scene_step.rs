@@ -9,10 +9,11 @@
 //! The data are synthetic but shaped like the notebook's: 64 trajectories of 100 steps, ten
 //! keypoints each (two covers of five) drifting over the table, five boxes per trajectory at
 //! random places. After criterion's warm-up every trajectory's volume is cached, as in a long
-//! training run.
+//! training run. Last, the two steps side by side: taken in turn, the best of 25 each, and
+//! their ratio.
 
 use candle_core::{Device, Tensor};
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, criterion_group};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use subdiff_dataset::{Dataset, DatasetMeta, Trajectory};
@@ -199,5 +200,43 @@ fn scene_encoders(c: &mut Criterion) {
     group.finish();
 }
 
+/// The two steps side by side: alternately, at each thread count, the best of 25 steps each
+/// (this machine's speed moves between criterion's rows; the best of steps taken in turn is the
+/// ratio's fairest reading).
+fn side_by_side() {
+    let data = dataset();
+    let ids: Vec<usize> = (0..TRAJECTORIES as usize).collect();
+    let mut trainers = [false, true].map(|scene| {
+        DiffusionTrainer::new(&config(scene), &data, ids.clone(), &Device::Cpu).unwrap()
+    });
+    for threads in [1, 2] {
+        let mut best = [f64::MAX; 2];
+        pool(threads).install(|| {
+            for round in 0..30 {
+                for (best, trainer) in best.iter_mut().zip(&mut trainers) {
+                    let began = std::time::Instant::now();
+                    trainer.step().unwrap();
+                    // The first five rounds warm up (and fill the volume cache).
+                    if round >= 5 {
+                        *best = best.min(began.elapsed().as_secs_f64());
+                    }
+                }
+            }
+        });
+        println!(
+            "notebook_train side by side, {threads} thread(s): plain {:.1} ms, both encoders \
+             {:.1} ms, {:.2}× (best of 25 steps each, taken in turn)",
+            best[0] * 1e3,
+            best[1] * 1e3,
+            best[1] / best[0]
+        );
+    }
+}
+
 criterion_group!(benches, notebook_train, scene_encoders);
-criterion_main!(benches);
+
+fn main() {
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+    side_by_side();
+}
