@@ -238,5 +238,10 @@ criterion_group!(benches, notebook_train, scene_encoders);
 fn main() {
     benches();
     Criterion::default().configure_from_args().final_summary();
-    side_by_side();
+    // Side by side too, unless a filter (criterion's one positional argument) leaves the
+    // training step out.
+    let filter = std::env::args().skip(1).find(|a| !a.starts_with('-'));
+    if filter.is_none_or(|f| "notebook_train".contains(&f) || f.contains("notebook_train")) {
+        side_by_side();
+    }
 }
