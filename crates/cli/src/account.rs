@@ -2,16 +2,20 @@
 //! the placement of the notebook against its goal ([`Placement`]) and, at the last
 //! regeneration, the level the chain came from, its largest d̂, its length and how much of it
 //! the tracker still followed at the end; and over the episode, how many regenerations stopped
-//! at level 0 and for how many steps the tracker followed the goal alone.
+//! at level 0, for how many steps the tracker followed the goal alone, and the hinge's angle
+//! from closed every [`HINGE_EVERY`] steps (how the notebook was laid and whether it closed).
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use subdiff_tasks::{EpisodeRecord, Placement};
+use subdiff_tasks::{EpisodeRecord, Placement, hinge_from_closed};
 
 use crate::kept;
+
+/// Steps between the hinge angles of an episode's line.
+const HINGE_EVERY: usize = 25;
 
 /// Options of `subdiff account`.
 #[derive(clap::Args)]
@@ -38,8 +42,9 @@ pub fn run(args: &AccountArgs) -> Result<()> {
 fn section(name: &str, episodes: &[(String, EpisodeRecord)]) -> Result<String> {
     let mut text = format!(
         "\n### {name}\n\n| episode | min (cm) | final (cm) | final, per keypoint (cm) | \
-         placement | A, B (cm) | flipped | level | largest d̂ | chain | left | level 0 | goal alone |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+         placement | A, B (cm) | flipped | level | largest d̂ | chain | left | level 0 | goal alone | \
+         hinge from closed every {HINGE_EVERY} steps (°) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     let mut counts = BTreeMap::<&str, usize>::new();
     for (stem, record) in episodes {
@@ -70,15 +75,22 @@ fn section(name: &str, episodes: &[(String, EpisodeRecord)]) -> Result<String> {
         let level0 = generations.iter().filter(|g| g.level == 0).count();
         let alone = record.steps.iter().filter(|s| s.subgoals == 1).count();
         let final_cm = record.distances_cm.last().copied().unwrap_or(f64::NAN);
+        let hinge: Vec<String> = record
+            .trajectory
+            .iter()
+            .step_by(HINGE_EVERY)
+            .map(|state| hinge_from_closed(state).map_or("?".into(), |h| format!("{h:.0}")))
+            .collect();
         let _ = writeln!(
             text,
             "| {stem} | {:.2} | {final_cm:.2} | {:.2} | {} | {a:.1}, {b:.1} | {flipped} | {last} | \
-             {left} | {level0} of {} | {alone} of {} |",
+             {left} | {level0} of {} | {alone} of {} | {} |",
             record.min_distance_cm(),
             (a + b) / 2.0,
             placement.name(),
             generations.len(),
             record.steps.len(),
+            hinge.join(" "),
         );
     }
     text += "\n";

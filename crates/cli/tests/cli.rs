@@ -849,8 +849,21 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
         "{lines}"
     );
     assert!(lines.contains("off the table: 1 of 1"), "{lines}");
-    // The steps that followed the goal alone, of the episode's three.
-    assert!(lines.contains(" of 3 |\n"), "{lines}");
+    // The steps that followed the goal alone, of the episode's three, then the hinge at its
+    // first step (an angle in degrees).
+    let line = lines
+        .lines()
+        .find(|l| l.contains("pick-lay-close-0"))
+        .unwrap();
+    let cells: Vec<&str> = line.split(" | ").collect();
+    assert!(cells[cells.len() - 2].ends_with(" of 3"), "{line}");
+    let hinge = cells[cells.len() - 1].trim_end_matches(" |");
+    assert!(
+        hinge
+            .parse::<f64>()
+            .is_ok_and(|h| (0.0..=180.0).contains(&h)),
+        "{line}"
+    );
     let missing = subdiff(&["account", "no-such-folder"], dir.path());
     assert!(!missing.status.success());
     assert!(
