@@ -6,7 +6,10 @@
 //! ([`redistributed_positions`]; even without redistribution), level l sampled with o_cur and
 //! o_G held fixed (`chains` samples, one kept by [`Selection`]), and the loop stops as
 //! [`Resolution`] says: by default at the first level whose largest d̂ is below H (or the
-//! config's `threshold`). H is the MPPI horizon, passed in from one place.
+//! config's `threshold`). H is the MPPI horizon, passed in from one place. [`refine`] runs
+//! the same loop from a longer chain than level 0 (a warm start from the previous chain).
+//!
+//! [`refine`]: SubgoalGenerator::refine
 
 use std::sync::Arc;
 
@@ -57,6 +60,15 @@ pub struct GeneratorConfig {
     ///
     /// [`RecedingHorizon`]: crate::RecedingHorizon
     pub receding_horizon: bool,
+    /// Each regeneration refines the previous one's chain, from the state on it nearest o_cur
+    /// onward, instead of [o_cur, o_G] (off: the paper's, every chain made afresh): the chain
+    /// keeps the way it chose while the tracker follows it ([`GeneratorSource`]).
+    ///
+    /// [`GeneratorSource`]: crate::GeneratorSource
+    // Left out of the serialised config when off, so that the keys of episodes kept before
+    // the switch existed stay as they were.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub warm_start: bool,
 }
 
 impl Default for GeneratorConfig {
@@ -69,6 +81,7 @@ impl Default for GeneratorConfig {
             selection: Selection::ShortestSegment,
             ddim_steps: 10,
             receding_horizon: false,
+            warm_start: false,
         }
     }
 }
@@ -184,6 +197,25 @@ impl SubgoalGenerator {
         seed: u64,
         min_level: usize,
     ) -> Result<Generated> {
+        self.refine(&[o_cur.to_vec(), o_goal.to_vec()], scene, seed, min_level)
+    }
+
+    /// The level loop from `coarse` (o_cur first, o_G last; `[o_cur, o_G]` is
+    /// [`generate_at_least`](Self::generate_at_least)) in place of level 0: it plays the
+    /// level before the first whose chains are at least as long, and the loop refines it
+    /// from there (a warm start from an earlier chain of this generator).
+    pub fn refine(
+        &self,
+        coarse: &[Vec<f32>],
+        scene: Option<&SceneContext>,
+        seed: u64,
+        min_level: usize,
+    ) -> Result<Generated> {
+        let [o_cur, .., o_goal] = coarse else {
+            return Err(Error::Config(
+                "a chain to refine needs o_cur and o_G".into(),
+            ));
+        };
         let stops = |level: usize, segments: &[f64], finest: usize| {
             level >= finest
                 || (level >= min_level
@@ -194,20 +226,24 @@ impl SubgoalGenerator {
                         finest,
                     ))
         };
-        let mut chain = vec![o_cur.to_vec(), o_goal.to_vec()];
-        let mut segments =
-            segment_distances(self.reach.as_ref(), std::slice::from_ref(&chain))?.remove(0);
         let hierarchy = self.sampler.hierarchy();
         let finest = hierarchy.len().saturating_sub(1);
-        if stops(0, &segments, finest) {
+        // The coarse chain stands for the level before the first that can hold it.
+        let first = (1..hierarchy.len())
+            .find(|&l| hierarchy[l] >= coarse.len())
+            .unwrap_or(hierarchy.len());
+        let mut level = first - 1;
+        let mut chain = coarse.to_vec();
+        let mut segments =
+            segment_distances(self.reach.as_ref(), std::slice::from_ref(&chain))?.remove(0);
+        if stops(level, &segments, finest) {
             return Ok(Generated {
                 chain,
-                level: 0,
+                level,
                 segments,
             });
         }
-        let mut level = 0;
-        for (l, &length) in hierarchy.iter().enumerate().skip(1) {
+        for (l, &length) in hierarchy.iter().enumerate().skip(first) {
             level = l;
             let positions = if self.config.redistribution {
                 redistributed_positions(&segments)

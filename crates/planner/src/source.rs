@@ -33,6 +33,11 @@ pub trait SubgoalSource {
 /// nearer the goal (stacked distance, metres) than at the previous one raises, for the rest of
 /// the episode, the coarsest level the loop may stop at to one finer than the previous chain's:
 /// d̂ called reachable what the tracker did not reach.
+///
+/// With [`GeneratorConfig::warm_start`], the loop refines the previous chain instead of
+/// [o_cur, o_G]: o_cur, then the previous chain's states after the one nearest o_cur.
+///
+/// [`GeneratorConfig::warm_start`]: crate::GeneratorConfig::warm_start
 pub struct GeneratorSource {
     generator: SubgoalGenerator,
     stall_progress: f64,
@@ -40,6 +45,8 @@ pub struct GeneratorSource {
     scene: Option<SceneContext>,
     min_level: usize,
     previous: Option<(f64, usize)>,
+    /// The previous regeneration's chain, o_cur first (kept with a warm start only).
+    last_chain: Vec<Vec<f32>>,
 }
 
 impl GeneratorSource {
@@ -52,7 +59,30 @@ impl GeneratorSource {
             scene: None,
             min_level: 0,
             previous: None,
+            last_chain: Vec::new(),
         }
+    }
+
+    /// The chain a regeneration at `o_cur` starts from: o_cur, what follows the previous
+    /// chain's state nearest o_cur (none without a warm start), and o_G.
+    fn coarse(&self, o_cur: Vec<f32>, o_goal: Vec<f32>) -> Vec<Vec<f32>> {
+        let distance = |state: &[f32]| -> f32 {
+            state
+                .iter()
+                .zip(&o_cur)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum()
+        };
+        let distances: Vec<f32> = self.last_chain.iter().map(|s| distance(s)).collect();
+        let ahead = (0..distances.len())
+            .min_by(|&a, &b| distances[a].total_cmp(&distances[b]))
+            .map_or(0, |nearest| nearest + 1);
+        // The previous chain's last state is the goal: o_G itself takes its place.
+        let between = self.last_chain.len().saturating_sub(1).max(ahead);
+        let mut chain = vec![o_cur];
+        chain.extend_from_slice(&self.last_chain[ahead..between]);
+        chain.push(o_goal);
+        chain
     }
 }
 
@@ -62,6 +92,7 @@ impl SubgoalSource for GeneratorSource {
         self.scene = self.generator.scene_context(&episode.scene)?;
         self.min_level = 0;
         self.previous = None;
+        self.last_chain.clear();
         Ok(())
     }
 
@@ -74,14 +105,14 @@ impl SubgoalSource for GeneratorSource {
         {
             self.min_level = self.min_level.max(level + 1);
         }
-        let generated = self.generator.generate_at_least(
-            &to_f32(observed),
-            &to_f32(&self.goal),
-            self.scene.as_ref(),
-            seed,
-            self.min_level,
-        )?;
+        let coarse = self.coarse(to_f32(observed), to_f32(&self.goal));
+        let generated =
+            self.generator
+                .refine(&coarse, self.scene.as_ref(), seed, self.min_level)?;
         self.previous = Some((distance, generated.level));
+        if self.generator.config().warm_start {
+            self.last_chain.clone_from(&generated.chain);
+        }
         let mut chain: Vec<Vec<f64>> = generated.chain[1..]
             .iter()
             .map(|s| s.iter().map(|&v| f64::from(v)).collect())

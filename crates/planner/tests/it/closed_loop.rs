@@ -324,3 +324,76 @@ fn a_scene_conditioned_diffuser_sees_the_episodes_scene() {
         .collect();
     assert_eq!(direct, on_table[..on_table.len() - 1]);
 }
+
+/// The straight line over levels (2, 3, 5), recording the previous level of every query.
+#[derive(Clone, Default)]
+struct Recording(Arc<std::sync::Mutex<Vec<Vec<Vec<f32>>>>>);
+
+impl subdiff_planner::LevelSampler for Recording {
+    fn hierarchy(&self) -> &[usize] {
+        &[2, 3, 5]
+    }
+
+    fn sample_level(
+        &self,
+        query: &subdiff_diffusion::LevelQuery,
+        samples: usize,
+        seed: u64,
+    ) -> subdiff_planner::Result<Vec<Vec<Vec<f32>>>> {
+        self.0.lock().unwrap().push(query.previous.to_vec());
+        StraightLine::new(vec![2, 3, 5]).sample_level(query, samples, seed)
+    }
+}
+
+#[test]
+fn a_warm_start_refines_what_is_left_of_the_previous_chain() {
+    use subdiff_planner::Resolution;
+    let task = RopeTask::new().unwrap();
+    let episode = episode(&task, 5);
+    // The previous levels the second regeneration was given.
+    let second = |warm_start: bool| {
+        let recording = Recording::default();
+        let config = GeneratorConfig {
+            resolution: Resolution::Fixed(2),
+            redistribution: false,
+            warm_start,
+            ..GeneratorConfig::default()
+        };
+        let generator = SubgoalGenerator::new(
+            Box::new(recording.clone()),
+            Arc::new(Proportional(100.0)),
+            config,
+            6.0,
+        )
+        .unwrap();
+        let mut source = GeneratorSource::new(generator, 0.0);
+        source.reset(&episode).unwrap();
+        let start = &episode.goal_path[0];
+        let first = source.generate(start, 0).unwrap().chain;
+        assert_eq!(first.len(), 4, "level 2: three subgoals and the goal");
+        recording.0.lock().unwrap().clear();
+        // Observed at the first chain's first subgoal.
+        let reached = first[0].clone();
+        let chain = source.generate(&reached, 1).unwrap().chain;
+        assert_eq!(chain.len(), 4);
+        let previous = recording.0.lock().unwrap().clone();
+        let f32s = |s: &[f64]| s.iter().map(|&v| v as f32).collect::<Vec<_>>();
+        (
+            previous,
+            f32s(&reached),
+            first.iter().map(|s| f32s(s)).collect::<Vec<_>>(),
+        )
+    };
+    let (cold, reached, _) = second(false);
+    let goal: Vec<f32> = episode.goal.iter().map(|&v| v as f32).collect();
+    // Afresh: level 1 from [o_cur, o_G], then level 2.
+    assert_eq!(cold.len(), 2);
+    assert_eq!(cold[0], [reached.clone(), goal.clone()]);
+    // Warm: the two subgoals left after the one reached, as the level before level 2 (the
+    // first that holds four states): one query.
+    let (warm, reached, first) = second(true);
+    assert_eq!(
+        warm,
+        [vec![reached, first[1].clone(), first[2].clone(), goal]]
+    );
+}

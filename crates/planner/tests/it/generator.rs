@@ -237,3 +237,34 @@ fn the_notebook_lever_configs_read_and_each_changes_one_setting() {
     }
     assert!(read >= 4, "{read} lever files");
 }
+
+#[test]
+fn refining_a_longer_chain_starts_at_the_first_level_that_holds_it() {
+    let fixed = GeneratorConfig {
+        redistribution: false,
+        resolution: Resolution::Fixed(3),
+        ..GeneratorConfig::default()
+    };
+    let g = generator(Box::new(Warped), fixed);
+    // [o_cur, o_G] is the level loop from level 0.
+    let fresh = g.generate(&[0.0], &[1.0], None, 0).unwrap();
+    let pair = g.refine(&[vec![0.0], vec![1.0]], None, 0, 0).unwrap();
+    assert_eq!(fresh, pair);
+    // Four states stand for level 1 (its next, 5 states, is the first to hold them): Warped's
+    // level 1 (the fifth of the way) is skipped, and level 2 interpolates them.
+    let coarse = [vec![0.0], vec![0.6], vec![0.8], vec![1.0]];
+    let warm = g.refine(&coarse, None, 0, 0).unwrap();
+    assert_eq!((warm.level, warm.chain.len()), (3, 9));
+    let at_quarter = warm.chain[2][0];
+    assert!((at_quarter - 0.45).abs() < 1e-6, "{at_quarter}");
+    assert!(
+        (fresh.chain[2][0] - 0.1).abs() < 1e-6,
+        "{}",
+        fresh.chain[2][0]
+    );
+    // A chain longer than the finest level is kept as it is; one state is refused.
+    let longer: Vec<Vec<f32>> = (0..10).map(|i| vec![i as f32 / 9.0]).collect();
+    let kept = g.refine(&longer, None, 0, 0).unwrap();
+    assert_eq!((kept.level, &kept.chain), (3, &longer));
+    assert!(g.refine(&[vec![0.0]], None, 0, 0).is_err());
+}
