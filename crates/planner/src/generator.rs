@@ -54,9 +54,12 @@ pub struct GeneratorConfig {
     pub selection: Selection,
     /// DDIM steps per level; 0 for ancestral DDPM over the schedule's every step.
     pub ddim_steps: usize,
-    /// The "fixed number of subgoals + receding horizon" ablation instead of the level loop:
-    /// one chain of the finest level's slots spread over the episode, the past ones given
-    /// ([`RecedingHorizon`]; its diffuser is trained with a history).
+    /// Chains over the episode's time instead of from o_cur to o_G: each level's slots spread
+    /// over the episode, the past ones given ([`RecedingHorizon`]; its diffuser is trained
+    /// with a history). Over the hierarchy (2, 17), the "fixed number of subgoals + receding
+    /// horizon" ablation; over a longer one, the levels run coarse to fine, `resolution` and
+    /// `threshold` deciding where they stop (redistribution, `chains` and the warm start do not
+    /// apply).
     ///
     /// [`RecedingHorizon`]: crate::RecedingHorizon
     pub receding_horizon: bool,

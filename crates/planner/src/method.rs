@@ -119,6 +119,8 @@ impl Method {
                     models.diffuser(state_dim)?,
                     reach,
                     config.generator.sampler(),
+                    config.generator.resolution,
+                    config.generator.threshold.unwrap_or(config.horizon()),
                 )?)
             }
             _ => {

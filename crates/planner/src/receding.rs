@@ -1,20 +1,26 @@
-//! `RecedingHorizon`: the chains of the paper's ablation "fixed number of subgoals + receding
-//! horizon". The finest level's M slots are spread evenly over the episode's limit T (slot j
-//! at step j·T/(M − 1)); the states observed at the past slots are the chain's history, o_cur
-//! takes the next slot and the goal the last, and the diffuser (trained with
-//! [`DiffuserConfig::history`]) fills the slots between: one sample, no level loop and no
-//! adaptive resolution. As the history grows, the chain's horizon shrinks.
+//! `RecedingHorizon`: chains over the episode's time, from a diffuser trained with a
+//! history ([`DiffuserConfig::history`]). A level of M slots spreads them evenly over the
+//! episode's limit T (slot j at step j·T/(M − 1)); the states observed at the past slots are
+//! the chain's history, o_cur takes the next slot and the goal the last, and the diffuser fills
+//! the slots between. As the history grows, the chain's horizon shrinks.
+//!
+//! Over the hierarchy (2, 17) this is the paper's ablation "fixed number of subgoals + receding
+//! horizon": one sample at the finest level. Over a longer hierarchy the levels run coarse to
+//! fine, each conditioned on the previous level's whole chain (its history included, at even
+//! positions: the slots are fixed in time, so nothing is redistributed), and the loop stops as
+//! [`Resolution`] says from level 1 on, d̂ measured from o_cur to the goal.
 //!
 //! [`DiffuserConfig::history`]: subdiff_diffusion::DiffuserConfig::history
 
 use std::sync::Arc;
 use std::time::Instant;
 
-use subdiff_diffusion::{LevelQuery, Sampler, SceneContext, SubgoalDiffuser};
+use subdiff_diffusion::{LevelQuery, Sampler, SceneContext, SubgoalDiffuser, even_positions};
 use subdiff_tasks::{Episode, Generation};
 
 use crate::error::{Error, Result};
 use crate::reach::{Reachability, largest, segment_distances};
+use crate::resolution::Resolution;
 use crate::source::{SubgoalSource, to_f32};
 
 /// Chains over the episode's time from a diffuser trained with a history.
@@ -22,22 +28,26 @@ pub struct RecedingHorizon {
     diffuser: Arc<SubgoalDiffuser>,
     reach: Arc<dyn Reachability>,
     sampler: Sampler,
+    resolution: Resolution,
+    threshold: f64,
     goal: Vec<f64>,
     limit: usize,
     scene: Option<SceneContext>,
-    /// The states observed at the slots passed so far, with the step each was observed at.
-    slots: Vec<(usize, Vec<f32>)>,
+    /// The states observed so far, each with its step (ascending).
+    observed: Vec<(usize, Vec<f32>)>,
     /// The latest step observed.
     step: usize,
 }
 
 impl RecedingHorizon {
-    /// Chains from `diffuser`'s finest level, sampled by `sampler`; `reach` measures them for
-    /// the record.
+    /// Chains from `diffuser`'s levels, sampled by `sampler`, the loop stopping as
+    /// `resolution` says with the largest d̂ below `threshold` (H); `reach` measures them.
     pub fn new(
         diffuser: Arc<SubgoalDiffuser>,
         reach: Arc<dyn Reachability>,
         sampler: Sampler,
+        resolution: Resolution,
+        threshold: f64,
     ) -> Result<Self> {
         if !diffuser.config().history {
             return Err(Error::Models(
@@ -50,27 +60,27 @@ impl RecedingHorizon {
             diffuser,
             reach,
             sampler,
+            resolution,
+            threshold,
             goal: Vec::new(),
             limit: 1,
             scene: None,
-            slots: Vec::new(),
+            observed: Vec::new(),
             step: 0,
         })
     }
 
-    /// M, the slots of a chain.
-    fn length(&self) -> usize {
-        *self
-            .diffuser
-            .config()
-            .hierarchy
-            .last()
-            .expect("a hierarchy")
-    }
-
-    /// The step of slot `j`.
-    fn slot_step(&self, j: usize) -> f64 {
-        j as f64 * self.limit as f64 / (self.length() - 1) as f64
+    /// The states observed at the slots of an `m`-slot chain before the latest step: slot
+    /// j's is the first observed at or after step j·T/(m − 1).
+    fn passed(&self, m: usize) -> Vec<Vec<f32>> {
+        (0..m)
+            .map(|j| {
+                let at = j as f64 * self.limit as f64 / (m - 1) as f64;
+                self.observed.iter().find(|(step, _)| *step as f64 >= at)
+            })
+            .map_while(|slot| slot.filter(|(step, _)| *step < self.step))
+            .map(|(_, state)| state.clone())
+            .collect()
     }
 }
 
@@ -83,52 +93,62 @@ impl SubgoalSource for RecedingHorizon {
         } else {
             None
         };
-        self.slots.clear();
+        self.observed.clear();
         self.step = 0;
         Ok(())
     }
 
     fn observe(&mut self, observed: &[f64], step: usize) {
         self.step = step;
-        if self.slots.len() < self.length() && step as f64 >= self.slot_step(self.slots.len()) {
-            self.slots.push((step, to_f32(observed)));
-        }
+        self.observed.push((step, to_f32(observed)));
     }
 
     fn generate(&mut self, observed: &[f64], seed: u64) -> Result<Generation> {
         let began = Instant::now();
-        // The slots observed before this step; o_cur takes the next one.
-        let history: Vec<Vec<f32>> = self
-            .slots
-            .iter()
-            .filter(|(step, _)| *step < self.step)
-            .map(|(_, state)| state.clone())
-            .collect();
         let o_cur = to_f32(observed);
         let goal = to_f32(&self.goal);
-        let m = self.length();
-        let mut chain = if history.len() + 2 >= m {
-            // Every slot but the goal's has passed.
-            vec![o_cur.clone(), goal.clone()]
-        } else {
-            let first = history.first().unwrap_or(&o_cur).clone();
-            let previous = vec![first, goal.clone()];
-            let query = LevelQuery {
-                o_cur: &o_cur,
-                o_goal: &goal,
-                previous: &previous,
-                positions: &[0.0, 1.0],
-                length: m,
-                scene: self.scene.as_ref(),
-                history: &history,
+        let hierarchy = &self.diffuser.config().hierarchy;
+        let finest = hierarchy.len() - 1;
+        // Level 0: the episode's first state (o_cur at its start) and the goal.
+        let first = self.passed(2).into_iter().next();
+        let mut whole = vec![first.unwrap_or_else(|| o_cur.clone()), goal.clone()];
+        let (mut ahead, mut segments, mut level) = (Vec::new(), Vec::new(), 0);
+        for (l, &m) in hierarchy.iter().enumerate().skip(1) {
+            level = l;
+            let history = self.passed(m);
+            ahead = if history.len() + 2 >= m {
+                // Every slot but the goal's has passed.
+                vec![o_cur.clone(), goal.clone()]
+            } else {
+                let query = LevelQuery {
+                    o_cur: &o_cur,
+                    o_goal: &goal,
+                    previous: &whole,
+                    positions: &even_positions(whole.len()),
+                    length: m,
+                    scene: self.scene.as_ref(),
+                    history: &history,
+                };
+                // Level 1 draws `seed` itself; each finer level a stream of its own.
+                let level_seed = seed ^ ((l - 1) as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                let mut chains = self
+                    .diffuser
+                    .sample_level(&query, 1, self.sampler, level_seed)?;
+                chains.swap_remove(0)
             };
-            let mut chains = self.diffuser.sample_level(&query, 1, self.sampler, seed)?;
-            chains.swap_remove(0)
-        };
-        let segments = segment_distances(self.reach.as_ref(), std::slice::from_ref(&chain))?;
-        let max_distance = largest(&segments[0]);
-        chain.remove(0);
-        let mut chain: Vec<Vec<f64>> = chain
+            segments = segment_distances(self.reach.as_ref(), std::slice::from_ref(&ahead))?
+                .swap_remove(0);
+            whole = history;
+            whole.extend(ahead.iter().cloned());
+            if self
+                .resolution
+                .stops(l, largest(&segments), self.threshold, finest)
+            {
+                break;
+            }
+        }
+        ahead.remove(0);
+        let mut chain: Vec<Vec<f64>> = ahead
             .iter()
             .map(|s| s.iter().map(|&v| f64::from(v)).collect())
             .collect();
@@ -136,8 +156,8 @@ impl SubgoalSource for RecedingHorizon {
         *chain.last_mut().expect("the goal") = self.goal.clone();
         Ok(Generation {
             chain,
-            level: 1,
-            max_distance,
+            level,
+            max_distance: largest(&segments),
             seconds: began.elapsed().as_secs_f64(),
         })
     }

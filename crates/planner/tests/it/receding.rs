@@ -7,13 +7,18 @@ use std::sync::Arc;
 use candle_core::Device;
 use subdiff_diffusion::{DiffuserConfig, Sampler, SubgoalDiffuser, UnetConfig};
 use subdiff_nn::{Normalizer, Params};
-use subdiff_planner::{Method, Models, PlannerConfig, RecedingHorizon, SubgoalSource};
+use subdiff_planner::{Method, Models, PlannerConfig, RecedingHorizon, Resolution, SubgoalSource};
 use subdiff_tasks::{RopeTask, Task, TestSet};
 
 use crate::Proportional;
 
 /// An untrained diffuser of the rope's states over hierarchy (2, 17).
 fn diffuser(history: bool) -> Arc<SubgoalDiffuser> {
+    diffuser_over(vec![2, 17], history)
+}
+
+/// An untrained diffuser of the rope's states over `hierarchy`.
+fn diffuser_over(hierarchy: Vec<usize>, history: bool) -> Arc<SubgoalDiffuser> {
     let d = 30;
     let config = DiffuserConfig {
         unet: UnetConfig {
@@ -24,7 +29,7 @@ fn diffuser(history: bool) -> Arc<SubgoalDiffuser> {
             groups: 4,
             ..UnetConfig::default()
         },
-        hierarchy: vec![2, 17],
+        hierarchy,
         history,
         ..DiffuserConfig::default()
     };
@@ -43,6 +48,8 @@ fn the_chain_spans_the_slots_still_ahead_and_the_goal_alone_once_they_have_passe
         diffuser(true),
         Arc::new(Proportional(100.0)),
         Sampler::Ddim(2),
+        Resolution::Adaptive,
+        10.0,
     )
     .unwrap();
     source.reset(&episode).unwrap();
@@ -87,4 +94,42 @@ fn the_chain_spans_the_slots_still_ahead_and_the_goal_alone_once_they_have_passe
         .err()
         .unwrap();
     assert!(err.to_string().contains("trained with a history"), "{err}");
+}
+
+#[test]
+fn over_a_hierarchy_each_level_spans_its_own_slots_and_the_loop_stops_as_the_resolution_says() {
+    let task = RopeTask::new().unwrap();
+    let set = TestSet::read(task.test_set_path(), &task).unwrap();
+    let episode = task.episode(&set.pairs[0]).unwrap();
+    let observed = |t: usize| -> Vec<f64> { (0..30).map(|i| 0.001 * (t + i) as f64).collect() };
+    // (subgoals, level) at steps 0, 30 and 190 of the episode's 200.
+    let run = |resolution: Resolution, threshold: f64| {
+        let mut source = RecedingHorizon::new(
+            diffuser_over(vec![2, 3, 5, 9], true),
+            Arc::new(Proportional(100.0)),
+            Sampler::Ddim(2),
+            resolution,
+            threshold,
+        )
+        .unwrap();
+        source.reset(&episode).unwrap();
+        let mut out = Vec::new();
+        for t in 0..=190 {
+            source.observe(&observed(t), t);
+            if [0, 30, 190].contains(&t) {
+                let generation = source.generate(&observed(t), 7).unwrap();
+                assert_eq!(generation.chain.last().unwrap(), &episode.goal);
+                out.push((generation.chain.len(), generation.level));
+            }
+        }
+        out
+    };
+    // The finest level's 9 slots at steps 0, 25, 50, …: 8 subgoals after o_cur at step 0, 6
+    // once the slots at 0 and 25 have passed, the goal alone once all but the goal's have.
+    assert_eq!(run(Resolution::Fixed(3), 10.0), [(8, 3), (6, 3), (1, 3)]);
+    // Every segment within reach at level 1 (slots at 0, 100, 200): its middle at step 0;
+    // once the slot at 0 has passed, o_cur takes the middle's.
+    assert_eq!(run(Resolution::Adaptive, 1e9), [(2, 1), (1, 1), (1, 1)]);
+    // Nothing within reach: the loop goes to the finest level.
+    assert_eq!(run(Resolution::Adaptive, 1e-9), [(8, 3), (6, 3), (1, 3)]);
 }
