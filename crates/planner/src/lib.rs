@@ -8,8 +8,8 @@
 //! - [`ChainTracker`]: MPPI over the remaining chain, rollouts in MuJoCo
 //!   ([`GoalSetRollouts`]); [`MppiPlanner`] is it with the goal alone;
 //! - [`SubgoalPlanner`]: a [`SubgoalSource`] (the generator, the [`Oracle`], or the
-//!   [`RecedingHorizon`] of an ablation) regenerating
-//!   the chain on a schedule, the tracker following it: a [`subdiff_tasks::Planner`];
+//!   [`RecedingHorizon`]: chains over the episode's time, the ablation's) regenerating the
+//!   chain on a schedule, the tracker following it: a [`subdiff_tasks::Planner`];
 //! - the learned baselines in closed loop, their actions straight to the simulator:
 //!   [`PolicyPlanner`] (Diffusion Policy) and [`DecisionPlanner`] (Decision Diffuser);
 //! - [`PlannerConfig`] (TOML) and [`Method`], whose one factory builds every planner;
