@@ -7,7 +7,7 @@ use crate::error::Result;
 
 /// Estimates the control steps d̂(o_a, o_b) the MPC needs from o_a to o_b.
 pub trait Reachability {
-    /// d̂ for each pair (a[i], b[i]), states of D values in metres.
+    /// d̂ for each pair (`a[i]`, `b[i]`), states of D values in metres.
     fn distances(&self, a: &[&[f32]], b: &[&[f32]]) -> Result<Vec<f64>>;
 }
 
