@@ -22,6 +22,7 @@ use crate::level_sampler::LevelSampler;
 use crate::reach::{Reachability, largest, segment_distances};
 use crate::redistribution::redistributed_positions;
 use crate::resolution::Resolution;
+use crate::stream::stream;
 
 /// How one of several sampled chains of a level is kept.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -262,8 +263,8 @@ impl SubgoalGenerator {
                 scene,
                 history: &[],
             };
-            // A stream of its own per level (a golden-ratio stride keeps them apart).
-            let level_seed = seed ^ (level as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            // A stream of its own per level.
+            let level_seed = stream(seed, level as u64);
             let candidates = self
                 .sampler
                 .sample_level(&query, self.config.chains, level_seed)?;

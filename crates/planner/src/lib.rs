@@ -59,6 +59,7 @@ mod redistribution;
 mod resolution;
 mod rollout_cost;
 mod source;
+mod stream;
 mod subgoal_planner;
 mod tracker;
 

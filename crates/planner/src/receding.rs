@@ -22,6 +22,7 @@ use crate::error::{Error, Result};
 use crate::reach::{Reachability, largest, segment_distances};
 use crate::resolution::Resolution;
 use crate::source::{SubgoalSource, to_f32};
+use crate::stream::stream;
 
 /// Chains over the episode's time from a diffuser trained with a history.
 pub struct RecedingHorizon {
@@ -76,9 +77,10 @@ impl RecedingHorizon {
         (0..m)
             .map(|j| {
                 let at = j as f64 * self.limit as f64 / (m - 1) as f64;
-                self.observed.iter().find(|(step, _)| *step as f64 >= at)
+                self.observed
+                    .partition_point(|(step, _)| (*step as f64) < at)
             })
-            .map_while(|slot| slot.filter(|(step, _)| *step < self.step))
+            .map_while(|i| self.observed.get(i).filter(|(step, _)| *step < self.step))
             .map(|(_, state)| state.clone())
             .collect()
     }
@@ -130,7 +132,7 @@ impl SubgoalSource for RecedingHorizon {
                     history: &history,
                 };
                 // Level 1 draws `seed` itself; each finer level a stream of its own.
-                let level_seed = seed ^ ((l - 1) as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                let level_seed = stream(seed, (l - 1) as u64);
                 let mut chains = self
                     .diffuser
                     .sample_level(&query, 1, self.sampler, level_seed)?;

@@ -8,6 +8,7 @@ use subdiff_dynamics::{Observation, PhysicsState};
 use subdiff_tasks::{Episode, PlanStep, Planner, PlannerError};
 
 use crate::source::SubgoalSource;
+use crate::stream::stream;
 use crate::tracker::ChainTracker;
 
 /// A subgoal source in closed loop with the chain tracker.
@@ -61,8 +62,8 @@ impl Planner for SubgoalPlanner {
         let observed = observation.stacked_keypoints();
         self.source.observe(&observed, step);
         let generation = if step.is_multiple_of(self.regenerate_every) {
-            // Each regeneration draws a stream of its own (a golden-ratio stride apart).
-            let seed = self.seed ^ (step as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            // Each regeneration draws a stream of its own.
+            let seed = stream(self.seed, step as u64 + 1);
             let generation = self.source.generate(&observed, seed)?;
             self.tracker.follow(generation.chain.clone())?;
             Some(generation)
