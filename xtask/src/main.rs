@@ -8,6 +8,7 @@ mod browser;
 mod levels;
 mod mujoco;
 mod python;
+mod slurm;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus};
@@ -21,7 +22,7 @@ Commands of the workspace:
   setup             fetch MuJoCo 3.17.0 into .mujoco/lib (idempotent)
   test [args]       setup, then `cargo test --workspace [args]`; without args, on a CPU with
                     AVX-512 the tests of the crates that run networks again on the AVX2 level
-                    (--no-avx512), then pytest and report-check
+                    (--no-avx512), then pytest, report-check and slurm-check
   test --no-avx512 [args]
                     `cargo test --workspace [args]` built without gemm's AVX-512 kernels
                     (in target/no-avx512): the AVX2 level on any CPU
@@ -34,11 +35,15 @@ Commands of the workspace:
                     then the Python peers (mujoco.rollout, PyTorch, pytorch_mppi); prints the CPU
                     and the kernel level, then the side-by-side tables; with --no-avx512 both
                     sides on the AVX2 level (PyTorch through ATEN_CPU_CAPABILITY=avx2)
+  slurm-check       a throwaway single-node Slurm cluster on this machine (Debian's slurm-wlm
+                    and munge, installed if missing): the quick table and a small collection
+                    through scripts/slurm/ in array tasks, a task cancelled and resubmitted,
+                    each byte for byte the single-process run; daemons stopped at the end
   help              this text
 
 Commands of the `subdiff` binary (setup, then its release build; `cargo xtask <command>
 --help` for the options):
-  demo              run the Subgoal Diffuser on one rope test pair and plot what happened
+  demo              run the Subgoal Diffuser on one test pair (the rope's; --task notebook) and plot it
   collect           collect the random-policy dataset of a task
   merge             merge dataset shards of one collection run
   coverage          how near a dataset's states come to a task's test goals
@@ -138,7 +143,23 @@ fn run() -> Result<ExitStatus> {
             if !status.success() {
                 return Ok(status);
             }
-            browser::check(&root, &[])
+            let status = browser::check(&root, &[])?;
+            if !status.success() {
+                return Ok(status);
+            }
+            // The Slurm scripts through a real single-node cluster (about 5 minutes here).
+            let status = build_subdiff(&root)?;
+            if !status.success() {
+                return Ok(status);
+            }
+            slurm::check(&root).map(|()| ExitStatus::default())
+        }
+        "slurm-check" => {
+            let status = build_subdiff(&root)?;
+            if !status.success() {
+                return Ok(status);
+            }
+            slurm::check(&root).map(|()| ExitStatus::default())
         }
         "report-check" => {
             mujoco::setup(&root)?;
@@ -170,12 +191,7 @@ fn run() -> Result<ExitStatus> {
             peers(&root, &target.join("criterion"), began, capped)
         }
         command if SUBDIFF_COMMANDS.contains(&command) => {
-            mujoco::setup(&root)?;
-            let status = cargo(
-                &root,
-                &["build", "--quiet", "--release", "--package", "subdiff-cli"],
-                &[],
-            )?;
+            let status = build_subdiff(&root)?;
             if !status.success() {
                 return Ok(status);
             }
@@ -183,6 +199,16 @@ fn run() -> Result<ExitStatus> {
         }
         other => bail!("unknown command `{other}`; `cargo xtask help` lists the commands"),
     }
+}
+
+/// Fetches MuJoCo if missing and builds the release `subdiff`: cargo's status.
+fn build_subdiff(root: &Path) -> Result<ExitStatus> {
+    mujoco::setup(root)?;
+    cargo(
+        root,
+        &["build", "--quiet", "--release", "--package", "subdiff-cli"],
+        &[],
+    )
 }
 
 /// Runs the release `subdiff` in the caller's folder (so that the paths they give resolve
