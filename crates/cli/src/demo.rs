@@ -1,32 +1,36 @@
-//! `subdiff demo`: the main job of `cargo xtask demo`. The Subgoal Diffuser with the shipped
-//! rope models (or another method) on one rope test pair, with the plots of what happened.
+//! `subdiff demo`: the main job of `cargo xtask demo`. The Subgoal Diffuser with a task's
+//! shipped models (or another method) on one of its test pairs, the rope's by default, with
+//! the plots of what happened.
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use subdiff_planner::Method;
-use subdiff_tasks::{RopeTask, Task, TestSet, run_episode_with_progress};
+use subdiff_tasks::{TestSet, run_episode_with_progress, task_by_name};
 
 use crate::eval::{load_models, planner_config, shipped_models, steps_bar};
 use crate::runs::runs;
-use crate::{episode_plot, report};
+use crate::{episode_plot, report, report_page};
 
 /// Options of `subdiff demo`.
 #[derive(clap::Args)]
 pub struct DemoArgs {
-    /// The rope test pair to run.
-    #[arg(long, default_value = "s-shape")]
-    pair: String,
+    /// The task.
+    #[arg(long, default_value = "rope")]
+    task: String,
+    /// The test pair to run (default: the rope's s-shape; another task's first pair).
+    #[arg(long)]
+    pair: Option<String>,
     /// The method (as in `eval`).
     #[arg(long, default_value = "subgoal-diffuser")]
     method: Method,
-    /// The planner config (default: assets/configs/planner.toml).
+    /// The planner config (default: the task's chosen one, as in `eval`).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// The trained models (default: assets/checkpoints/rope).
+    /// The trained models (default: assets/checkpoints/<task>).
     #[arg(long)]
     models: Option<PathBuf>,
-    /// Control steps (default: the task's limit, 200).
+    /// Control steps (default: the task's limit: the rope's 200, the notebook's 350).
     #[arg(long)]
     steps: Option<usize>,
     /// Rollout threads; 0 = one per core (at most 1024).
@@ -39,34 +43,42 @@ pub struct DemoArgs {
 
 /// Runs the demo.
 pub fn run(args: &DemoArgs) -> Result<()> {
-    let task = RopeTask::new()?;
+    let task = task_by_name(&args.task)?;
+    let task = task.as_ref();
     let out = args.out.clone().unwrap_or_else(|| runs("demo"));
     std::fs::create_dir_all(&out)
         .with_context(|| format!("creating the output folder {}", out.display()))?;
-    let set = TestSet::read(task.test_set_path(), &task)?;
-    let pair = set
-        .pairs
-        .iter()
-        .find(|p| p.name == args.pair)
-        .with_context(|| format!("no rope pair named `{}`", args.pair))?;
+    let set = TestSet::read(task.test_set_path(), task)?;
+    let pair = match (&args.pair, task.name()) {
+        (Some(name), _) => set.pairs.iter().find(|p| &p.name == name),
+        (None, "rope") => set.pairs.iter().find(|p| p.name == "s-shape"),
+        (None, _) => set.pairs.first(),
+    };
+    let pair = pair.with_context(|| {
+        let name = args.pair.as_deref().unwrap_or("(the default)");
+        format!("no {} pair named `{name}`", task.name())
+    })?;
     let model = task.model();
+    let config = planner_config(task.name(), args.method, args.config.as_deref())?;
     say!(
-        "rope pair `{}`: {} keypoints, {} ms control steps, {} with MPPI's K = 80, H = 10",
+        "{} pair `{}`: {} keypoints, {} ms control steps, {} with MPPI's K = {}, H = {}",
+        task.name(),
         pair.name,
         model.num_keypoints(),
         model.control_period() * 1e3,
-        args.method
+        args.method,
+        config.mppi.num_samples,
+        config.mppi.horizon
     );
     let dir = args
         .models
         .clone()
-        .unwrap_or_else(|| shipped_models("rope"));
-    let models = load_models(&dir, args.method, &task)?;
-    let config = planner_config(args.config.as_deref())?;
+        .unwrap_or_else(|| shipped_models(task.name()));
+    let models = load_models(&dir, args.method, task)?;
     let mut planner = args.method.planner(model, &config, &models, args.threads)?;
     let bar = steps_bar(args.steps.unwrap_or(task.episode_limit()) as u64);
     let record = run_episode_with_progress(
-        &task,
+        task,
         planner.as_mut(),
         &task.episode(pair)?,
         args.steps,
@@ -99,8 +111,12 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         &[],
     )?;
     episode_plot::write(&out.join("episode.svg"), &record)?;
+    let page = out.join("report.html");
+    let scene = task.obstacles(pair)?;
+    report_page::write(&page, task, args.method.name(), &[0], &[record], &[&scene])
+        .with_context(|| format!("writing {}", page.display()))?;
     say!(
-        "wrote {}/{{results.json,distances.csv,plot.svg,episode.svg}}",
+        "wrote {}/{{results.json,distances.csv,plot.svg,episode.svg,report.html}}",
         out.display()
     );
     Ok(())

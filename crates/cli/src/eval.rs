@@ -25,8 +25,9 @@ pub struct EvalArgs {
     #[arg(long, default_value = "mppi")]
     method: Method,
     /// The planner config (TOML; default: assets/configs/planner.toml, the tracker settings
-    /// chosen on the rope validation set; an empty file gives the library's defaults, the
-    /// paper's values).
+    /// chosen on the rope validation set, with, for the Subgoal Diffuser, the task's own
+    /// planner-<task>.toml read over it where it has one; an empty file gives the library's
+    /// defaults, the paper's values).
     #[arg(long)]
     config: Option<PathBuf>,
     /// The trained models, a folder holding `diffuser/` and `reachability/` (default:
@@ -90,12 +91,15 @@ pub fn load_models(dir: &Path, method: Method, task: &dyn Task) -> Result<Models
     Models::load(dir, method).with_context(|| format!("loading the models of {method}"))
 }
 
-/// The planner config at `path`, or the project's chosen one (`assets/configs/planner.toml`).
-pub fn planner_config(path: Option<&Path>) -> Result<PlannerConfig> {
-    let chosen = subdiff_tasks::assets_dir()
-        .join("configs")
-        .join("planner.toml");
-    Ok(PlannerConfig::read(path.unwrap_or(&chosen))?)
+/// The planner config at `path`, or the project's chosen one for `method` on `task`
+/// ([`subdiff_planner::chosen_config_files`]).
+pub fn planner_config(task: &str, method: Method, path: Option<&Path>) -> Result<PlannerConfig> {
+    match path {
+        Some(path) => Ok(PlannerConfig::read(path)?),
+        None => Ok(subdiff_planner::read_planner_layers(
+            &subdiff_planner::chosen_config_files(task, method),
+        )?),
+    }
 }
 
 /// Runs the evaluation and writes `results.json`, `distances.csv`, `plot.svg` and
@@ -105,7 +109,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     anyhow::ensure!(!args.seeds.is_empty(), "--seeds needs at least one seed");
     let task = task_by_name(&args.task)?;
     let set = read_pairs(task.as_ref(), args.pairs.as_deref(), &args.only)?;
-    let config = planner_config(args.config.as_deref())?;
+    let config = planner_config(&args.task, args.method, args.config.as_deref())?;
     let models_dir = args
         .models
         .clone()

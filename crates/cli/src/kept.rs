@@ -2,13 +2,16 @@
 //! it, so that a rerun into the same folder reuses exactly the episodes that would come out the
 //! same and recomputes the others.
 //!
-//! The key is the SHA-256 of: the results format, the method, the full planner config, the
+//! The key is the SHA-256 of: the results format, the method and the version of its behaviour
+//! ([`Method::behaviour`]), the full planner config, the
 //! content hash of each checkpoint the method loads, the task model's fingerprint, the pair
 //! (scripts and goal), the seed, the episode length and the SIMD level of the matrix products
 //! ([`KernelLevel`]). The thread count is not in it: an episode is the same bits at any thread
 //! count, on one level. Every episode kept before the level entered the key was made at
 //! `x86-64-v4` (the Xeon of docs/results.md), so that level alone is left out of the key's
-//! text: those episodes keep their keys, and a machine at another level runs its own.
+//! text: those episodes keep their keys, and a machine at another level runs its own. So is
+//! behaviour version 1, that of every episode kept before versions (Table 1's rows, checked
+//! by re-running one episode of each row: docs/reliability.md, "What reproduces").
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -30,6 +33,8 @@ pub const RESULTS_FORMAT: u32 = 1;
 struct Common {
     format: u32,
     method: String,
+    #[serde(skip_serializing_if = "is_first_behaviour")]
+    behaviour: u32,
     config: PlannerConfig,
     /// Checkpoint content hashes by folder name (`diffuser`, `reachability`).
     models: BTreeMap<String, String>,
@@ -38,20 +43,32 @@ struct Common {
     kernels: KernelLevel,
 }
 
+/// Whether `version` is the behaviour of every episode kept before versions entered the key.
+fn is_first_behaviour(version: &u32) -> bool {
+    *version == first_behaviour()
+}
+
 /// Whether `level` is the one every episode kept before levels entered the key was made at.
 fn keyed_before_levels(level: &KernelLevel) -> bool {
     *level == level_before_levels()
 }
 
-/// One kept episode's file: its key, the kernel level that made it (also in the key; files
-/// kept before it was recorded were made at `x86-64-v4`), then its record (owned when read,
-/// borrowed when written).
+/// One kept episode's file: its key, the kernel level and the behaviour version that made it
+/// (both also in the key; files kept before they were recorded were made at `x86-64-v4`, by
+/// version 1), then its record (owned when read, borrowed when written).
 #[derive(Serialize, Deserialize)]
 struct Kept<R> {
     key: String,
     #[serde(default = "level_before_levels")]
     kernels: KernelLevel,
+    #[serde(default = "first_behaviour")]
+    behaviour: u32,
     record: R,
+}
+
+/// The behaviour version of every episode kept before versions were recorded.
+fn first_behaviour() -> u32 {
+    1
 }
 
 /// The level every episode kept before levels were recorded was made at.
@@ -94,6 +111,7 @@ impl Keeper {
             common: Common {
                 format: RESULTS_FORMAT,
                 method: method.name().to_string(),
+                behaviour: method.behaviour(),
                 config: config.clone(),
                 models,
                 model: task.model().fingerprint(),
@@ -143,6 +161,7 @@ impl Keeper {
         let kept = Kept {
             key: slot.key.clone(),
             kernels: self.common.kernels,
+            behaviour: self.common.behaviour,
             record,
         };
         report::atomic_write(&self.path(&slot.stem, "json"), &serde_json::to_vec(&kept)?)?;
@@ -189,15 +208,40 @@ mod tests {
     use super::*;
 
     fn common(kernels: KernelLevel) -> String {
+        versioned(kernels, 1)
+    }
+
+    fn versioned(kernels: KernelLevel, behaviour: u32) -> String {
         let common = Common {
             format: RESULTS_FORMAT,
             method: "mppi".into(),
+            behaviour,
             config: PlannerConfig::default(),
             models: BTreeMap::new(),
             model: "fingerprint".into(),
             kernels,
         };
         serde_json::to_string(&common).unwrap()
+    }
+
+    #[test]
+    fn a_new_behaviour_version_is_a_new_key_and_version_1_keeps_the_old_ones() {
+        let first = versioned(KernelLevel::X86V4, 1);
+        assert!(!first.contains("behaviour"), "{first}");
+        let second = versioned(KernelLevel::X86V4, 2);
+        assert!(second.contains(r#""behaviour":2"#), "{second}");
+
+        // A kept file from before versions were recorded reads as made by version 1.
+        let old: Kept<u32> = serde_json::from_str(r#"{"key":"ab","record":7}"#).unwrap();
+        assert_eq!((old.behaviour, old.record), (1, 7));
+    }
+
+    #[test]
+    fn an_option_left_at_its_default_is_not_in_the_key() {
+        // An option added with a `None` default must not change the key of every episode
+        // kept before it (`generator.threshold` once did, as `null`).
+        let config = serde_json::to_string(&PlannerConfig::default()).unwrap();
+        assert!(!config.contains("null"), "{config}");
     }
 
     #[test]

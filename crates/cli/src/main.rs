@@ -16,7 +16,6 @@ mod fonts;
 mod kept;
 mod migrate;
 mod origin;
-mod overlay;
 mod report;
 mod report_page;
 mod runs;

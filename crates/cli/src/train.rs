@@ -143,7 +143,8 @@ fn default_config() -> PathBuf {
 /// The training config at `path`, field by field over the default one: a field the file does
 /// not set is default.toml's (an empty file is exactly default.toml), not the library's.
 fn read_config(path: &Path) -> Result<TrainConfig> {
-    crate::overlay::read_over(&default_config(), path, "training config")
+    subdiff_planner::read_layers(&[default_config(), path.to_path_buf()])
+        .context("invalid training config")
 }
 
 /// Trains (or resumes), then evaluates.

@@ -1,23 +1,15 @@
 //! The `subdiff` binary end to end, at toy sizes: collect, merge, train (and resume), sample,
 //! eval, and one clear error for bad input.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
+use common::{subdiff_with_env, text};
+
 fn subdiff(args: &[&str], dir: &Path) -> Output {
     subdiff_with_env(args, dir, &[])
-}
-
-/// Runs subdiff from the repository's root with `env` set.
-fn subdiff_with_env(args: &[&str], dir: &Path, env: &[(&str, &Path)]) -> Output {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-    Command::new(env!("CARGO_BIN_EXE_subdiff"))
-        .args(args)
-        .current_dir(root)
-        .env("NO_COLOR", "1")
-        .envs(env.iter().copied())
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run subdiff in {}: {e}", dir.display()))
 }
 
 /// Runs subdiff with its standard output a pipe whose reader has gone (`subdiff … | head -0`).
@@ -32,14 +24,6 @@ fn subdiff_into_closed_pipe(args: &[&str]) -> Output {
         .expect("subdiff starts");
     drop(child.stdout.take());
     child.wait_with_output().expect("subdiff ends")
-}
-
-fn text(output: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&output.stdout),
-        String::from_utf8_lossy(&output.stderr)
-    )
 }
 
 #[test]
@@ -346,6 +330,51 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
     assert_eq!(
         steps[0]["generation"]["chain"].as_array().unwrap().len(),
         19
+    );
+}
+
+#[test]
+fn the_demo_runs_ours_on_either_task_and_writes_its_plots_and_page() {
+    let dir = tempfile::tempdir().unwrap();
+    for (task, pair) in [("rope", "`s-shape`"), ("notebook", "`pick-lay-close-0`")] {
+        let out = dir.path().join(task);
+        let args = ["demo", "--task", task, "--steps", "3", "--out"];
+        let run = subdiff(
+            &[&args[..], &[&out.display().to_string()]].concat(),
+            dir.path(),
+        );
+        assert!(run.status.success(), "{}", text(&run));
+        let said = text(&run);
+        assert!(said.contains(&format!("{task} pair {pair}")), "{said}");
+        assert!(
+            said.contains("subgoal-diffuser with MPPI's K = 80, H = 10"),
+            "{said}"
+        );
+        for file in [
+            "results.json",
+            "distances.csv",
+            "plot.svg",
+            "episode.svg",
+            "report.html",
+        ] {
+            assert!(out.join(file).exists(), "{task}: {file}");
+        }
+        let csv = std::fs::read_to_string(out.join("distances.csv")).unwrap();
+        assert_eq!(
+            csv.lines().count(),
+            1 + 4,
+            "{task}: header, start and 3 steps"
+        );
+    }
+    let run = subdiff(
+        &["demo", "--task", "notebook", "--pair", "circle"],
+        dir.path(),
+    );
+    assert!(!run.status.success());
+    assert!(
+        text(&run).contains("no notebook pair named `circle`"),
+        "{}",
+        text(&run)
     );
 }
 

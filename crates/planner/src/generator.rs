@@ -47,7 +47,9 @@ pub struct GeneratorConfig {
     pub resolution: Resolution,
     /// The adaptive loop's threshold, control steps: it stops at the first level whose
     /// largest d̂ is below this; `None` (the paper's rule) is H, the MPC horizon. A task whose
-    /// d̂ calls states reachable that MPPI does not reach may ask for less.
+    /// d̂ calls states reachable that MPPI does not reach may ask for less. Left out of the
+    /// serialised config when `None`, so that the keys of episodes kept before it are unchanged.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub threshold: Option<f64>,
     /// Chains sampled per level (a batch); more lets [`Selection`] choose among them.
     pub chains: usize,

@@ -67,6 +67,20 @@ impl Method {
         }
     }
 
+    /// The version of its behaviour: bump it when a change to the code makes its episodes
+    /// come out otherwise with the same config and models. Kept episodes hold it in their key,
+    /// and `crates/cli/tests/behaviour.rs` fails on a changed episode whose version is not new.
+    pub fn behaviour(self) -> u32 {
+        match self {
+            Method::Mppi
+            | Method::SubgoalDiffuser
+            | Method::StraightLine
+            | Method::Oracle
+            | Method::DiffusionPolicy
+            | Method::DecisionDiffuser => 1,
+        }
+    }
+
     /// The checkpoint folders it loads from a models folder.
     pub fn folders(self) -> &'static [&'static str] {
         match self {

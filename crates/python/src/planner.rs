@@ -11,7 +11,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use subdiff_dynamics::{Observation, Simulator};
-use subdiff_planner::{Method, Models, PlannerConfig};
+use subdiff_planner::{Method, Models, PlannerConfig, chosen_config_files, read_planner_layers};
 use subdiff_tasks::{Episode, Planner, Task, assets_dir, task_by_name};
 
 use crate::errors;
@@ -21,7 +21,9 @@ use crate::errors;
 /// `Planner.load(task, method, models=None, config=None, threads=0)`: `method` is one of
 /// `subgoal-diffuser`, `mppi`, `diffusion-policy`, `decision-diffuser`, `straight-line`;
 /// `models` a folder of trained models (default: the shipped `assets/checkpoints/<task>`),
-/// `config` a planner config TOML (default: `assets/configs/planner.toml`). Then
+/// `config` a planner config TOML (default: the project's chosen one, as the command line's:
+/// `assets/configs/planner.toml`, with a task's own settings of the Subgoal Diffuser,
+/// `planner-<task>.toml`, read over it). Then
 /// `reset(goal)` and, every control step, `plan(keypoints, gripper)`: the planner rolls out
 /// from a full MuJoCo state, fitted to the keypoints (from the previous step's fit).
 #[pyclass(name = "Planner", module = "subdiff", unsendable)]
@@ -55,8 +57,11 @@ impl PyPlanner {
         }
         let assets = assets_dir();
         let models = models.unwrap_or_else(|| assets.join("checkpoints").join(task.name()));
-        let config = config.unwrap_or_else(|| assets.join("configs").join("planner.toml"));
-        let config = PlannerConfig::read(&config).map_err(errors::planner)?;
+        let config = match config {
+            Some(path) => PlannerConfig::read(&path),
+            None => read_planner_layers(&chosen_config_files(task.name(), method)),
+        }
+        .map_err(errors::planner)?;
         let models = Models::load(&models, method).map_err(errors::planner)?;
         let planner = method
             .planner(task.model(), &config, &models, threads)

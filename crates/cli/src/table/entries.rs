@@ -1,7 +1,7 @@
 //! The rows of Table 1 that exist: a method, the planner config it runs with (an ablation's
 //! file read over the base config) and the paper's numbers.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use subdiff_planner::{Method, PlannerConfig};
@@ -117,17 +117,14 @@ impl Entry {
         })
     }
 
-    /// Its planner config: `base`, with its ablation's file read over it.
-    pub fn config(&self, base: &Path) -> Result<PlannerConfig> {
-        let Some(overlay) = self.overlay else {
-            return Ok(PlannerConfig::read(base)?);
-        };
-        let path = subdiff_tasks::assets_dir().join("configs").join(overlay);
-        let config: PlannerConfig = crate::overlay::read_over(base, &path, "planner config")?;
-        config
-            .validate()
-            .with_context(|| format!("{}: invalid planner config", path.display()))?;
-        Ok(config)
+    /// Its planner config: the files of `base`, each read over the ones before it, with its
+    /// ablation's file read over them.
+    pub fn config(&self, base: &[PathBuf]) -> Result<PlannerConfig> {
+        let mut layers = base.to_vec();
+        if let Some(overlay) = self.overlay {
+            layers.push(subdiff_tasks::assets_dir().join("configs").join(overlay));
+        }
+        Ok(subdiff_planner::read_planner_layers(&layers)?)
     }
 
     /// Its models on `task`: `assets/checkpoints/<task>`, or its own folder there.
@@ -170,7 +167,7 @@ mod tests {
 
     #[test]
     fn every_row_reads_its_config_and_the_ablation_differs_only_where_it_says() {
-        let base = subdiff_tasks::assets_dir().join("configs/planner.toml");
+        let base = [subdiff_tasks::assets_dir().join("configs/planner.toml")];
         let ours = ENTRIES[0].config(&base).unwrap();
         for entry in &ENTRIES {
             let config = entry.config(&base).unwrap();
@@ -210,5 +207,32 @@ mod tests {
                 .to_string()
                 .contains("known: subgoal-diffuser")
         );
+    }
+
+    #[test]
+    fn the_notebooks_own_settings_are_read_for_ours_rows_alone() {
+        use subdiff_planner::chosen_config_files as chosen_planner_files;
+
+        let rope = |e: &Entry| e.config(&chosen_planner_files("rope", e.method)).unwrap();
+        let notebook = |e: &Entry| {
+            e.config(&chosen_planner_files("notebook", e.method))
+                .unwrap()
+        };
+        let row = |name| Entry::by_name(name).unwrap();
+        // Ours on the notebook runs its levels over the episode's time; on the rope it does not.
+        assert!(notebook(&ENTRIES[0]).generator.receding_horizon);
+        assert!(!rope(&ENTRIES[0]).generator.receding_horizon);
+        // The rows of other methods keep the base config on both tasks, so their keys do too.
+        for name in ["mppi", "straight-line", "oracle", "diffusion-policy"] {
+            assert_eq!(notebook(row(name)), rope(row(name)), "{name}");
+        }
+        // The fixed-horizon ablation runs from the current state to the goal whatever Ours does.
+        let fixed = notebook(row("fixed-horizon"));
+        assert!(!fixed.generator.receding_horizon);
+        assert_eq!(fixed, rope(row("fixed-horizon")));
+        let mut same = notebook(row("no-coarse-to-fine"));
+        assert_eq!(same, notebook(&ENTRIES[0]));
+        same.generator.receding_horizon = false;
+        assert_eq!(same, rope(&ENTRIES[0]));
     }
 }

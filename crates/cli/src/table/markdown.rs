@@ -284,6 +284,9 @@ fn show(cells: &[Cell]) -> Vec<Shown> {
 fn cell_text(s: &Shown) -> String {
     let interval =
         |i: Option<Interval>| i.map_or(String::new(), |i| format!("[{:.2}, {:.2}]", i.low, i.high));
+    if s.episodes == 0 {
+        return format!("— (0 of {} episodes current) | |", s.expected);
+    }
     let size = if s.episodes == s.expected {
         format!("{} × {}", s.pairs, s.seeds)
     } else {
@@ -323,6 +326,7 @@ fn draw(
                 .iter()
                 .enumerate()
                 .filter_map(|(m, entry)| Some((m, shown.get(&(task.as_str(), entry.name))?)))
+                .filter(|(_, s)| s.episodes > 0)
                 .collect();
             let top = cells
                 .iter()
@@ -372,4 +376,30 @@ fn draw(
         root.present()?;
     }
     std::fs::rename(&partial, path).with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shown(episodes: usize) -> Shown {
+        Shown {
+            mean: 2.5,
+            std: 0.5,
+            interval: None,
+            versus_ours: None,
+            episodes,
+            expected: 50,
+            pairs: 50,
+            seeds: 1,
+        }
+    }
+
+    #[test]
+    fn a_cell_says_how_many_of_its_episodes_are_current() {
+        assert_eq!(cell_text(&shown(50)), "2.50 ± 0.50 (50 × 1) |  | ");
+        assert_eq!(cell_text(&shown(7)), "2.50 ± 0.50 (7 of 50 episodes) |  | ");
+        // No current episode: no number, where the mean of nothing once read -0.00 ± -0.00.
+        assert_eq!(cell_text(&shown(0)), "— (0 of 50 episodes current) | |");
+    }
 }

@@ -60,7 +60,8 @@ pub struct TableArgs {
     #[arg(long)]
     steps: Option<usize>,
     /// The planner config every row starts from, an ablation's file read over it (default:
-    /// assets/configs/planner.toml).
+    /// assets/configs/planner.toml, with the task's own planner-<task>.toml read over it for
+    /// the Subgoal Diffuser's rows where the task has one).
     #[arg(long)]
     config: Option<PathBuf>,
     /// Rollout threads; 0 = one per core.
@@ -87,8 +88,8 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
 struct Setting {
     out: PathBuf,
     steps: Option<usize>,
-    /// The base planner config's file.
-    config: PathBuf,
+    /// The base planner config's file, if one was given for every task.
+    config: Option<PathBuf>,
     /// Only the first pair of each set.
     first_pair: bool,
     /// Only the pairs with these names (none: every pair).
@@ -98,6 +99,14 @@ struct Setting {
 impl Setting {
     fn steps(&self, task: &dyn Task) -> usize {
         self.steps.unwrap_or(task.episode_limit())
+    }
+
+    /// The files of the planner config `entry`'s row on `task` starts from.
+    fn base(&self, task: &dyn Task, entry: &Entry) -> Vec<PathBuf> {
+        match &self.config {
+            Some(config) => vec![config.clone()],
+            None => subdiff_planner::chosen_config_files(task.name(), entry.method),
+        }
     }
 
     /// The pairs of `set` on `task`.
@@ -131,7 +140,7 @@ impl Setting {
             task.name(),
             entry.name
         ));
-        let config = entry.config(&self.config)?;
+        let config = entry.config(&self.base(task, entry))?;
         Keeper::new(
             &kept,
             task,
@@ -150,7 +159,10 @@ impl Setting {
         threads: usize,
     ) -> Result<Episodes<'a>> {
         let keeper = self.keeper(task, set, entry)?;
-        let (config, models) = (entry.config(&self.config)?, entry.models(task.name()));
+        let (config, models) = (
+            entry.config(&self.base(task, entry))?,
+            entry.models(task.name()),
+        );
         let steps = self.steps(task);
         Episodes::new(task, entry.method, &config, &models, threads, keeper, steps)
     }
@@ -178,11 +190,7 @@ pub fn run(args: &TableArgs) -> Result<()> {
             }
         }),
         steps: args.steps.or(quick.then_some(3)),
-        config: args.config.clone().unwrap_or_else(|| {
-            subdiff_tasks::assets_dir()
-                .join("configs")
-                .join("planner.toml")
-        }),
+        config: args.config.clone(),
         first_pair: quick,
         only: args.only.clone(),
     };
