@@ -4,8 +4,9 @@
 //! picks its kernels once, at run time, from the CPU: AVX-512 (`x86-64-v4`) where the CPU has
 //! it and this build carries those kernels, else AVX2 with FMA (`x86-64-v3`), else portable
 //! scalar code. Each level sums in its own order, so the same seed gives the same bits at any
-//! thread count **on one level**, and different last bits on another (docs/reliability.md,
-//! "What reproduces").
+//! thread count and on any CPU **of one level** (the k blocks that `gemm` would size from the
+//! cache are fixed by [`cpu::matmul`](crate::cpu::matmul)), and different last bits on another
+//! (docs/reliability.md, "What reproduces").
 //!
 //! The AVX-512 kernels are left out of a build compiled with `--cfg subdiff_no_avx512` in its
 //! rustflags (`cargo xtask test --no-avx512` does so in its own target folder): that build runs
