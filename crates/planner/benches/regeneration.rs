@@ -5,7 +5,8 @@
 //!   one chain a level);
 //! - `regeneration-chains/<task>/<N>`: every level of the hierarchy (the finest resolution,
 //!   so that each N runs the same levels) with N chains a level, sampled as one batch through
-//!   the network and one d̂ call, the one with the smallest largest d̂ kept.
+//!   the network and one d̂ call, the one with the smallest largest d̂ kept; the U-Net's
+//!   operation count of each (`TemporalUnet::step_flops`) is printed beside it.
 
 use std::sync::Arc;
 
@@ -81,7 +82,18 @@ fn regeneration(c: &mut Criterion) {
     let mut group = c.benchmark_group("regeneration-chains");
     group.sample_size(10);
     for (name, case) in &cases {
+        let diffuser = case.models.diffuser.as_ref().unwrap();
+        let steps = GeneratorConfig::default().ddim_steps as f64;
         for chains in [1, 4, 8] {
+            // The network's work: every level's DDIM steps, a forward pass of all N chains each.
+            let flops: f64 = diffuser.config().hierarchy[1..]
+                .iter()
+                .map(|&length| steps * diffuser.unet().step_flops(chains, length).forward)
+                .sum();
+            eprintln!(
+                "regeneration-chains/{name}/{chains}: {:.3} GFLOP of U-Net forward passes",
+                flops / 1e9
+            );
             let (generator, scene) = case.generator(GeneratorConfig {
                 resolution: Resolution::Fixed(usize::MAX),
                 chains,
