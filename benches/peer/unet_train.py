@@ -5,7 +5,8 @@ The same network as `subdiff_diffusion::TemporalUnet` with no conditioning but t
 dim 32, dim_mults (1, 2, 4), kernel 5, GroupNorm with 8 groups, Mish, 30 channels; residual
 blocks Conv1d-GroupNorm-Mish with FiLM (scale and shift) from the time embedding; linear
 resampling between levels (length L down to ceil(L/2), back up to exactly L). A step is the
-same too: chains [32, 30, 16], MSE against a fixed target, AdamW (lr 2e-4, weight decay 0).
+same too: chains [32, 30, 16], MSE against a fixed target, AdamW (lr 1e-3, weight decay 0, as
+`AdamWConfig::default()` on our side).
 
 PyTorch runs in four ways, each the same network (the same initial weights), batch and data:
 - eager with AdamW at its CPU default (a for-loop over the parameters), the first peer row;
@@ -134,7 +135,7 @@ class Way:
         self.optimiser, self.compiled = optimiser, compiled
         self.net = copy.deepcopy(base)
         self.run = torch.compile(self.net) if compiled else self.net
-        self.adamw = torch.optim.AdamW(self.net.parameters(), lr=2e-4, weight_decay=0.0,
+        self.adamw = torch.optim.AdamW(self.net.parameters(), lr=1e-3, weight_decay=0.0,
                                        **OPTIMISERS[optimiser])
 
     @property
