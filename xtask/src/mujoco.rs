@@ -162,9 +162,8 @@ fn extract_library(wheel: &Path, library: &Path) -> Result<()> {
         "{LIBRARY_IN_WHEEL} in {} has sha256 {digest}, expected {LIBRARY_SHA256}",
         wheel.display()
     );
-    let partial = library.with_extension("partial");
-    fs::write(&partial, &bytes).with_context(|| format!("cannot write {}", partial.display()))?;
-    fs::rename(&partial, library).with_context(|| format!("cannot write {}", library.display()))
+    subdiff_files::write(library, &bytes)
+        .with_context(|| format!("cannot write {}", library.display()))
 }
 
 /// Makes `lib_dir/libmujoco.so` a relative link to `lib_dir/<target>`.

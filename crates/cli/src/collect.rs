@@ -30,7 +30,7 @@ pub struct CollectArgs {
     seed: u64,
     /// Collect only shard i of n (ids ≡ i mod n), written as its own file; `subdiff merge`
     /// joins the shards.
-    #[arg(long, value_parser = parse_shard, default_value = "0/1")]
+    #[arg(long, value_parser = crate::shard::parse, default_value = "0/1")]
     shard: (usize, usize),
     /// The output file (default: runs/data/<task>.safetensors, or <task>.shard-i-of-n...).
     #[arg(long)]
@@ -45,20 +45,6 @@ pub struct CollectArgs {
     /// Trajectories per chunk file (what an interruption can lose at most; at least 1).
     #[arg(long, default_value_t = 250, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     chunk_size: usize,
-}
-
-fn parse_shard(text: &str) -> Result<(usize, usize), String> {
-    let (i, n) = text
-        .split_once('/')
-        .ok_or("expected i/n, for example 0/4")?;
-    let (i, n) = (
-        i.parse().map_err(|_| "i is not a number")?,
-        n.parse().map_err(|_| "n is not a number")?,
-    );
-    if n == 0 || i >= n {
-        return Err(format!("shard {i}/{n}: need 0 <= i < n"));
-    }
-    Ok((i, n))
 }
 
 /// A task's dataset when no file is named: `runs/data/<task>.safetensors`.

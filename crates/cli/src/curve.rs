@@ -34,11 +34,12 @@ pub fn to_csv(losses: &[(u64, f32)]) -> String {
 /// Draws `losses` to `path` (written whole, then renamed into place).
 pub fn write_png(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<()> {
     fonts::register();
-    // The encoder takes the format from the extension: keep `.png` last.
-    let partial = path.with_extension("partial.png");
-    draw(&partial, title, losses)
-        .map_err(|e| anyhow!("{}: cannot draw the loss curve: {e}", path.display()))?;
-    std::fs::rename(&partial, path).with_context(|| format!("writing {}", path.display()))
+    // The encoder takes the format from the extension, which `write_with` keeps last.
+    subdiff_files::write_with(path, |partial| {
+        draw(partial, title, losses)
+            .map_err(|e| anyhow!("{}: cannot draw the loss curve: {e}", path.display()))
+    })
+    .with_context(|| format!("writing {}", path.display()))
 }
 
 /// A loss tick as people write it: 2.5, 0.31, 0.0042, 3.1e-5.

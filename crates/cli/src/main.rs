@@ -20,6 +20,7 @@ mod report;
 mod report_page;
 mod runs;
 mod sample;
+mod shard;
 mod table;
 mod testset;
 mod threads;

@@ -244,12 +244,9 @@ pub fn prepare_output_file(path: &Path, what: &str) -> Result<()> {
     Ok(())
 }
 
-/// Writes `bytes` to `path` through a temporary name.
+/// Writes `bytes` to `path` whole or not at all ([`subdiff_files::write`]), an error naming it.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
-    let partial = path.with_extension("partial");
-    std::fs::write(&partial, bytes)?;
-    std::fs::rename(&partial, path)?;
-    Ok(())
+    subdiff_files::write(path, bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Distance against step for every pair (left), and for each pair its final keypoints

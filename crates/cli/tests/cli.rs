@@ -851,6 +851,53 @@ fn table_shards_merge_into_the_single_runs_table_and_reruns_reuse_the_rows() {
     ] {
         assert!(table.contains(expected), "{expected}: {table}");
     }
+    // Each paper number in its own row, in its task's column; and a computed cell against the
+    // row file it came from (one pair, one seed: its minimum distance, no spread).
+    let authored = table
+        .split("## The authored pairs")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no authored table: {table}"));
+    let columns = |label: &str| -> Vec<String> {
+        let line = authored
+            .lines()
+            .find(|l| l.starts_with(&format!("| {label} |")))
+            .unwrap_or_else(|| panic!("no row {label}: {table}"));
+        line.split('|').map(|c| c.trim().to_string()).collect()
+    };
+    // | label | rope: mean | CI | − Ours | paper | notebook: mean | CI | − Ours | paper |
+    for (label, rope, notebook) in [
+        ("Ours (Subgoal Diffuser)", "2.2 ± 0.9", "1.6 ± 2.4"),
+        ("MPPI", "6.3 ± 5.4", "3.1 ± 4.0"),
+        ("Decision Diffuser", "7.6 ± 1.7", "56 ± 9"),
+        (
+            "Ours w/ fixed # subgoals + receding horizon",
+            "3.4 ± 1.8",
+            "3.1 ± 4.0",
+        ),
+        ("Ours w/o subgoal redistribution", "2.6 ± 0.8", "2.4 ± 3.4"),
+    ] {
+        let cells = columns(label);
+        assert_eq!(
+            (cells[5].as_str(), cells[9].as_str()),
+            (rope, notebook),
+            "{label}"
+        );
+    }
+    let rows = std::fs::read_to_string(quick.join("rope/authored/mppi/seed0.csv")).unwrap();
+    let min: f64 = rows
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    let cell = &columns("MPPI")[2];
+    assert!(
+        cell.starts_with(&format!("{min:.2} ± 0.00 (")),
+        "{cell} from {rows}"
+    );
     assert!(quick.join("table-authored.png").exists());
     for row in [
         "notebook/authored/subgoal-diffuser/seed0.csv",

@@ -301,9 +301,7 @@ impl Dataset {
             path: path.to_path_buf(),
             source,
         };
-        let partial = path.with_extension("safetensors.partial");
-        std::fs::write(&partial, bytes).map_err(io)?;
-        std::fs::rename(&partial, path).map_err(io)
+        subdiff_files::write(path, &bytes).map_err(io)
     }
 
     /// Reads and validates a dataset file: format and version, tensor names, dtypes and

@@ -105,10 +105,9 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> NnError + '_ {
     }
 }
 
-fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
-    let partial = path.with_extension("partial");
-    std::fs::write(&partial, bytes).map_err(io(&partial))?;
-    std::fs::rename(&partial, path).map_err(io(path))
+/// Writes `bytes` to `path` whole or not at all.
+fn write(path: &Path, bytes: &[u8]) -> Result<()> {
+    subdiff_files::write(path, bytes).map_err(io(path))
 }
 
 /// Saves `tensors`, `config` and `origin` of a model of `kind` at `step` into the folder `dir`.
@@ -143,7 +142,7 @@ pub fn save(
         .collect::<Result<Vec<_>, _>>()
         .map_err(|err| problem(dir, format!("cannot lay out tensors: {err}")))?;
     let bytes = safetensors::serialize(views, None).map_err(|err| problem(dir, err.to_string()))?;
-    atomic_write(&dir.join("tensors.safetensors"), &bytes)?;
+    write(&dir.join("tensors.safetensors"), &bytes)?;
     let mut header = toml::Table::new();
     header.insert("format_version".into(), CHECKPOINT_VERSION.into());
     header.insert("kind".into(), kind.into());
@@ -160,7 +159,7 @@ fn origin_table(origin: &Origin) -> toml::Value {
 }
 
 fn write_header(dir: &Path, header: &toml::Table) -> Result<()> {
-    atomic_write(
+    write(
         &dir.join("checkpoint.toml"),
         toml::to_string(header)
             .expect("tables serialise")

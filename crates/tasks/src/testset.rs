@@ -163,8 +163,6 @@ impl TestSet {
             path: path.to_path_buf(),
             problem: err.to_string(),
         })?;
-        let partial = path.with_extension("toml.partial");
-        std::fs::write(&partial, text).map_err(io)?;
-        std::fs::rename(&partial, path).map_err(io)
+        subdiff_files::write(path, text.as_bytes()).map_err(io)
     }
 }

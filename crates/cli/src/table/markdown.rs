@@ -312,10 +312,9 @@ fn draw(
     fonts::register();
     // Wide enough for the title with one task.
     let size = ((40 + 340 * tasks.len() as u32).max(600), 400);
-    // The encoder takes the format from the extension: keep `.png` last.
-    let partial = path.with_extension("partial.png");
-    {
-        let root = BitMapBackend::new(&partial, size).into_drawing_area();
+    // The encoder takes the format from the extension, which `write_with` keeps last.
+    subdiff_files::write_with(path, |partial| -> Result<()> {
+        let root = BitMapBackend::new(partial, size).into_drawing_area();
         root.fill(&WHITE)?;
         let root = root.titled(
             &format!("{set} pairs: minimum distance to the goal (bars: mean; lines: 95% CI)"),
@@ -374,8 +373,9 @@ fn draw(
                 .draw()?;
         }
         root.present()?;
-    }
-    std::fs::rename(&partial, path).with_context(|| format!("writing {}", path.display()))
+        Ok(())
+    })
+    .with_context(|| format!("writing {}", path.display()))
 }
 
 #[cfg(test)]
@@ -393,6 +393,45 @@ mod tests {
             pairs: 50,
             seeds: 1,
         }
+    }
+
+    fn cell(name: &str, scores: Vec<Vec<Option<f64>>>) -> Cell {
+        Cell {
+            entry: Entry::by_name(name).unwrap(),
+            seeds: vec![0],
+            scores,
+            successes: Vec::new(),
+            diverged: 0,
+        }
+    }
+
+    #[test]
+    fn the_paired_intervals_are_against_ours_among_the_complete_cells() {
+        let full = |offset: f64| -> Vec<Vec<Option<f64>>> {
+            (0..6).map(|p| vec![Some(p as f64 + offset)]).collect()
+        };
+        // An incomplete row first: Ours is the second cell but the first complete one.
+        let mut partial = full(9.0);
+        partial[2] = vec![None];
+        let cells = [
+            cell("mppi", partial),
+            cell("subgoal-diffuser", full(0.0)),
+            cell("diffusion-policy", full(3.0)),
+        ];
+        let shown = show(&cells);
+        assert!(
+            shown[0].versus_ours.is_none(),
+            "an incomplete row has no interval"
+        );
+        assert!(
+            shown[1].versus_ours.is_none(),
+            "Ours is not compared with itself"
+        );
+        // Every pair 3 cm behind Ours: every paired draw differs by 3.
+        let versus = shown[2]
+            .versus_ours
+            .expect("a complete row is compared with Ours");
+        assert!((versus.low - 3.0).abs() < 1e-9 && (versus.high - 3.0).abs() < 1e-9);
     }
 
     #[test]

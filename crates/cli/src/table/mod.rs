@@ -47,7 +47,7 @@ pub struct TableArgs {
     /// Run only shard I of N (I from 0): every N-th unit of work (a task, set, row and
     /// seed), starting at the I-th. Shards write separate row files and leave the table to
     /// `--report-only` (with the same options), which rebuilds it from all the rows there are.
-    #[arg(long, value_parser = parse_shard)]
+    #[arg(long, value_parser = crate::shard::parse)]
     shard: Option<(usize, usize)>,
     /// Run nothing: rebuild table.md and the charts from the rows.
     #[arg(long)]
@@ -71,17 +71,6 @@ pub struct TableArgs {
     /// with --quick, runs/table-quick).
     #[arg(long)]
     out: Option<PathBuf>,
-}
-
-/// Parses `I/N`.
-fn parse_shard(text: &str) -> Result<(usize, usize), String> {
-    let parsed = text
-        .split_once('/')
-        .and_then(|(i, n)| Some((i.parse().ok()?, n.parse().ok()?)));
-    match parsed {
-        Some((i, n)) if i < n => Ok((i, n)),
-        _ => Err(format!("`{text}`: expected I/N with 0 ≤ I < N, e.g. 0/4")),
-    }
 }
 
 /// What the run and the report share: where rows are, how long episodes are, the config.

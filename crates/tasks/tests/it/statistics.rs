@@ -60,9 +60,11 @@ fn the_statistics_sets_are_their_rules_output_at_the_authored_distances() {
                 task.name()
             );
         }
+        // Every name once: sorted first, so that any two equal names meet and one is dropped.
         let mut names: Vec<&str> = stored.pairs.iter().map(|p| p.name.as_str()).collect();
+        names.sort_unstable();
         names.dedup();
-        assert_eq!(names.len(), 50);
+        assert_eq!(names.len(), 50, "{}: a pair name is repeated", task.name());
     }
 }
 
