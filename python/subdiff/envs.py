@@ -143,7 +143,7 @@ class _Renderer:
     def __init__(self, task, width, height):
         self._model = mujoco.MjModel.from_xml_path(task.model_path)
         self._data = mujoco.MjData(self._model)
-        self._context = _gl_context()(width, height)
+        self._context = _gl_context(width, height)
         self._context.make_current()
         self._mjr = mujoco.MjrContext(self._model, mujoco.mjtFontScale.mjFONTSCALE_150)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._mjr)
@@ -181,16 +181,26 @@ class _Renderer:
         self._context = None
 
 
-def _gl_context():
-    """The GLContext class of the backend MUJOCO_GL names, or of the machine's default."""
+# What each backend needs from the system, for the one error a missing library gives.
+_GL_NEEDS = {
+    "osmesa": "libOSMesa (Debian: apt install libosmesa6)",
+    "egl": "libEGL and a GPU driver (Debian: apt install libegl1)",
+    "glfw": "a display and libglfw (Debian: apt install libglfw3)",
+}
+
+
+def _gl_context(width, height):
+    """An offscreen GL context of the backend MUJOCO_GL names, or of the machine's default."""
     backend = os.environ.get("MUJOCO_GL", "").lower() or ("glfw" if os.environ.get("DISPLAY") else "osmesa")
-    if backend not in ("egl", "osmesa", "glfw"):
+    if backend not in _GL_NEEDS:
         raise ValueError(f"MUJOCO_GL={backend!r}: rendering needs egl, osmesa or glfw")
     try:
-        return importlib.import_module(f"mujoco.{backend}").GLContext
-    except (ImportError, OSError, AttributeError) as err:
-        raise RuntimeError(f"cannot render with MUJOCO_GL={backend} ({err}): OSMesa needs "
-                           "libOSMesa (Debian: apt install libosmesa6), EGL libEGL") from err
+        # A missing library shows at the import (OSError) or only at the first GL call, as
+        # PyOpenGL's NullFunctionError from inside the context: either way, the same message.
+        return importlib.import_module(f"mujoco.{backend}").GLContext(width, height)
+    except Exception as err:
+        raise RuntimeError(f"cannot render with MUJOCO_GL={backend}: it needs {_GL_NEEDS[backend]} "
+                           f"({type(err).__name__}: {err})") from err
 
 
 class RopeEnv(SubdiffEnv):

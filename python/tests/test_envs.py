@@ -91,3 +91,31 @@ def test_rgb_array_frames_show_the_scene_and_follow_the_state(env_id):
         assert np.abs(env.render().astype(int) - before).sum() > 0
     finally:
         env.close()
+
+
+def test_a_missing_gl_library_is_one_error_that_names_the_package(monkeypatch):
+    class NullFunctionError(Exception):
+        """PyOpenGL's, on a machine without libOSMesa, at the context's first call."""
+
+    class Context:
+        def __init__(self, width, height):
+            raise NullFunctionError("Attempt to call an undefined function OSMesaCreateContextExt")
+
+    class Backend:
+        GLContext = Context
+
+    from subdiff import envs
+
+    env = gymnasium.make("subdiff/Rope-v0", render_mode="rgb_array", width=32, height=24)
+    try:
+        env.reset(seed=0)
+        monkeypatch.setenv("MUJOCO_GL", "osmesa")
+        # Only the backend's import stands in: gymnasium imports through importlib too.
+        real = envs.importlib.import_module
+        monkeypatch.setattr(envs.importlib, "import_module",
+                            lambda name: Backend if name == "mujoco.osmesa" else real(name))
+        with pytest.raises(RuntimeError, match="apt install libosmesa6") as raised:
+            env.render()
+        assert "NullFunctionError" in str(raised.value) and "OSMesaCreateContextExt" in str(raised.value)
+    finally:
+        env.close()
