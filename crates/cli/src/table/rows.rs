@@ -233,7 +233,7 @@ pub fn write(path: &Path, rows: &[Row]) -> Result<()> {
             row.key
         );
     }
-    atomic_write(path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
+    atomic_write(path, text.as_bytes())
 }
 
 #[cfg(test)]
