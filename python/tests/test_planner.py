@@ -1,5 +1,7 @@
 """subdiff.Task.fit_state and subdiff.Planner: keypoints in, a fitted state, commands out."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -59,3 +61,12 @@ def test_planner_misuse_is_one_clear_error():
         planner.plan(np.zeros((10, 3)), np.zeros(3))
     with pytest.raises(ValueError, match=r"keypoints \[10, 3\]"):
         planner.reset(np.zeros((9, 3)))
+
+
+def test_models_of_another_task_are_refused_and_table_rows_load_by_name():
+    rope_models = Path(__file__).resolve().parents[2] / "assets" / "checkpoints" / "rope"
+    with pytest.raises(ValueError, match="made for the `rope` task, not `notebook`"):
+        subdiff.Planner.load("notebook", "subgoal-diffuser", models=rope_models, threads=1)
+    # An ablation is a row like any other: its own config file over the chosen one.
+    ablation = subdiff.Planner.load("rope", "no-redistribution", threads=1)
+    assert ablation.name == "subgoal-diffuser"

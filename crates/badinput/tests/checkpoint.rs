@@ -11,7 +11,8 @@ use subdiff_badinput::{cases, feed};
 use subdiff_diffusion::{
     DiffuserConfig, DiffusionTrainer, ScheduleConfig, SubgoalDiffuser, TrainConfig, UnetConfig,
 };
-use subdiff_reachability::{ReachabilityConfig, ReachabilityModel, Trainer, split};
+use subdiff_nn::Trainer;
+use subdiff_reachability::{ReachabilityConfig, ReachabilityModel, ReachabilityTrainer, split};
 
 /// Feeds the bad versions of each file of the checkpoint in `dir` to `load`.
 fn suite(name: &str, dir: &Path, seed: u64, load: impl Fn(&Path) -> Result<(), String>) {
@@ -51,7 +52,7 @@ fn bad_checkpoints_are_refused_by_name_and_never_panic() {
         ..ReachabilityConfig::default()
     };
     let reach_dir = dir.path().join("reachability");
-    let mut trainer = Trainer::new(&reachability, &dataset, &device).unwrap();
+    let mut trainer = ReachabilityTrainer::new(&reachability, &dataset, &device).unwrap();
     trainer.step().unwrap();
     trainer.save(&reach_dir).unwrap();
     suite("reachability", &reach_dir, 21, |dir| {

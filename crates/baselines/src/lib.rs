@@ -19,6 +19,7 @@
 //! use candle_core::Device;
 //! use subdiff_baselines::{PolicyTrainConfig, PolicyTrainer};
 //! use subdiff_dataset::{Dataset, DatasetMeta, Trajectory};
+//! use subdiff_nn::Trainer;
 //!
 //! // Four trajectories of one keypoint (D = 3) pushed along x, 20 steps each.
 //! let meta = DatasetMeta {

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use subdiff_dataset::Dataset;
 use subdiff_diffusion::check_batch_and_ema;
 use subdiff_nn::checkpoint::{self, Origin};
-use subdiff_nn::{AdamWConfig, Params, Training};
+use subdiff_nn::{AdamWConfig, Params, Trainer, Training};
 
 use crate::error::{BaselineError, Result};
 use crate::shared::Normalizers;
@@ -139,28 +139,6 @@ impl<'a, M: Learned> BaselineTrainer<'a, M> {
         })
     }
 
-    /// One step; returns the batch's loss.
-    pub fn step(&mut self) -> Result<f32> {
-        let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed);
-        rng.set_stream(self.training.steps() + 1);
-        let loss = self
-            .model
-            .loss(self.dataset, &self.ids, self.config.batch_size, &mut rng)?;
-        self.training
-            .step(self.model.params(), &loss, self.config.ema_decay)?;
-        Ok(loss.to_scalar::<f32>()?)
-    }
-
-    /// The training config.
-    pub fn config(&self) -> &BaselineTrainConfig<M::Config> {
-        &self.config
-    }
-
-    /// Steps taken.
-    pub fn steps(&self) -> u64 {
-        self.training.steps()
-    }
-
     /// The model being trained (its current weights).
     pub fn model(&self) -> &M {
         &self.model
@@ -180,30 +158,18 @@ impl<'a, M: Learned> BaselineTrainer<'a, M> {
             .map_err(BaselineError::Config)?;
         Ok(model)
     }
+}
 
-    /// Saves weights, EMA (`ema.<name>`), optimiser moments, normalisers and config to `dir`.
-    pub fn save(&self, dir: &Path) -> Result<()> {
-        let params = self.model.params();
-        let mut tensors = self.training.tensors(params)?;
-        tensors.extend(self.model.normalizers().named_tensors(params.device())?);
-        let config = toml::Table::try_from(&self.config).expect("configs serialise");
-        Ok(checkpoint::save(
-            dir,
-            M::KIND,
-            self.steps(),
-            config,
-            Some(&self.origin),
-            &tensors,
-        )?)
+impl<'a, M: Learned> Trainer for BaselineTrainer<'a, M> {
+    type Data = (&'a Dataset, Vec<usize>);
+    type Config = BaselineTrainConfig<M::Config>;
+    type Error = BaselineError;
+
+    fn start(config: &Self::Config, (dataset, ids): Self::Data, device: &Device) -> Result<Self> {
+        Self::new(config, dataset, ids, device)
     }
 
-    /// Resumes the run saved in `dir` on the trajectories `ids` of `dataset`.
-    pub fn resume(
-        dir: &Path,
-        dataset: &'a Dataset,
-        ids: Vec<usize>,
-        device: &Device,
-    ) -> Result<Self> {
+    fn resume(dir: &Path, (dataset, ids): Self::Data, device: &Device) -> Result<Self> {
         let (saved, config) = read_checkpoint::<M>(dir, device)?;
         let mismatch = mismatch(dir);
         let params = Params::new(config.seed, device).with_limit(saved.scalars());
@@ -216,6 +182,51 @@ impl<'a, M: Learned> BaselineTrainer<'a, M> {
         let normalizers = Normalizers::from_named(&saved.tensors).map_err(&mismatch)?;
         trainer.model.set_normalizers(normalizers);
         Ok(trainer)
+    }
+
+    fn config(&self) -> &Self::Config {
+        &self.config
+    }
+
+    fn budget(config: &Self::Config) -> u64 {
+        config.steps as u64
+    }
+
+    fn with_budget(config: &Self::Config, steps: u64) -> Self::Config {
+        BaselineTrainConfig {
+            steps: steps as usize,
+            ..config.clone()
+        }
+    }
+
+    fn steps(&self) -> u64 {
+        self.training.steps()
+    }
+
+    fn step(&mut self) -> Result<f32> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed);
+        rng.set_stream(self.training.steps() + 1);
+        let loss = self
+            .model
+            .loss(self.dataset, &self.ids, self.config.batch_size, &mut rng)?;
+        self.training
+            .step(self.model.params(), &loss, self.config.ema_decay)?;
+        Ok(loss.to_scalar::<f32>()?)
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        let params = self.model.params();
+        let mut tensors = self.training.tensors(params)?;
+        tensors.extend(self.model.normalizers().named_tensors(params.device())?);
+        let config = toml::Table::try_from(&self.config).expect("configs serialise");
+        Ok(checkpoint::save(
+            dir,
+            M::KIND,
+            self.steps(),
+            config,
+            Some(&self.origin),
+            &tensors,
+        )?)
     }
 }
 

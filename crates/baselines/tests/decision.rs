@@ -7,6 +7,7 @@ mod common;
 use candle_core::Device;
 use common::pushes;
 use subdiff_baselines::{DecisionDiffuser, DecisionTrainConfig, DecisionTrainer, window_batch};
+use subdiff_nn::Trainer;
 
 fn small() -> DecisionTrainConfig {
     let mut config = DecisionTrainConfig::default();
@@ -108,7 +109,7 @@ fn checkpoints_resume_bit_for_bit_and_the_export_plans_as_the_ema_model() {
         trainer.step().unwrap();
     }
     trainer.save(&run).unwrap();
-    let mut resumed = DecisionTrainer::resume(&run, &dataset, ids, &device).unwrap();
+    let mut resumed = DecisionTrainer::resume(&run, (&dataset, ids), &device).unwrap();
     assert_eq!(resumed.steps(), 5);
     for _ in 0..3 {
         assert_eq!(trainer.step().unwrap(), resumed.step().unwrap());
@@ -134,7 +135,7 @@ fn checkpoints_resume_bit_for_bit_and_the_export_plans_as_the_ema_model() {
             .len()
     };
     assert!(size(&export) < size(&run) / 2);
-    assert!(DecisionTrainer::resume(&export, &dataset, (0..40).collect(), &device).is_err());
+    assert!(DecisionTrainer::resume(&export, (&dataset, (0..40).collect()), &device).is_err());
 
     // States of the wrong size are one clear error.
     let err = loaded.plan(&[0.0; 6], &goal, 0).unwrap_err().to_string();

@@ -7,6 +7,7 @@ mod common;
 use candle_core::Device;
 use common::pushes;
 use subdiff_baselines::{DiffusionPolicy, PolicyTrainConfig, PolicyTrainer};
+use subdiff_nn::Trainer;
 
 fn small() -> PolicyTrainConfig {
     let mut config = PolicyTrainConfig::default();
@@ -64,7 +65,7 @@ fn checkpoints_resume_bit_for_bit_and_the_export_acts_as_the_ema_model() {
         trainer.step().unwrap();
     }
     trainer.save(&run).unwrap();
-    let mut resumed = PolicyTrainer::resume(&run, &dataset, ids, &device).unwrap();
+    let mut resumed = PolicyTrainer::resume(&run, (&dataset, ids), &device).unwrap();
     assert_eq!(resumed.steps(), 5);
     for _ in 0..3 {
         assert_eq!(trainer.step().unwrap(), resumed.step().unwrap());
@@ -82,7 +83,7 @@ fn checkpoints_resume_bit_for_bit_and_the_export_acts_as_the_ema_model() {
             .len()
     };
     assert!(size(&export) < size(&run) / 2);
-    assert!(PolicyTrainer::resume(&export, &dataset, (0..40).collect(), &device).is_err());
+    assert!(PolicyTrainer::resume(&export, (&dataset, (0..40).collect()), &device).is_err());
 
     // A history of the wrong length is one clear error.
     let err = loaded

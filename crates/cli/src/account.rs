@@ -12,8 +12,6 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use subdiff_tasks::{EpisodeRecord, Placement, hinge_from_closed};
 
-use crate::kept;
-
 /// Steps between the hinge angles of an episode's line.
 const HINGE_EVERY: usize = 25;
 
@@ -31,7 +29,10 @@ pub fn run(args: &AccountArgs) -> Result<()> {
     for folder in &args.folders {
         print!(
             "{}",
-            section(&folder.display().to_string(), &kept::read_folder(folder)?)?
+            section(
+                &folder.display().to_string(),
+                &subdiff_experiment::store::read_folder(folder)?
+            )?
         );
     }
     Ok(())

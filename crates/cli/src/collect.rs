@@ -11,7 +11,7 @@ use subdiff_tasks::{
 };
 
 use crate::report;
-use crate::runs::runs;
+use subdiff_experiment::runs;
 
 /// Options of `subdiff collect`.
 #[derive(clap::Args)]

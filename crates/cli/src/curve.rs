@@ -11,26 +11,6 @@ use crate::fonts::{self, SANS};
 
 const SIZE: (u32, u32) = (900, 520);
 
-/// Reads `step,loss` rows (after a header) from `csv`.
-pub fn parse(csv: &str) -> Vec<(u64, f32)> {
-    csv.lines()
-        .skip(1)
-        .filter_map(|line| {
-            let (step, loss) = line.split_once(',')?;
-            Some((step.parse().ok()?, loss.parse().ok()?))
-        })
-        .collect()
-}
-
-/// `step,loss` rows under a header: what [`parse`] reads.
-pub fn to_csv(losses: &[(u64, f32)]) -> String {
-    let mut csv = String::from("step,loss\n");
-    for (step, loss) in losses {
-        csv += &format!("{step},{loss}\n");
-    }
-    csv
-}
-
 /// Draws `losses` to `path` (written whole, then renamed into place).
 pub fn write_png(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<()> {
     fonts::register();

@@ -8,8 +8,11 @@ use anyhow::{Context, Result};
 use subdiff_planner::Method;
 use subdiff_tasks::{TestSet, run_episode_with_progress, task_by_name};
 
-use crate::eval::{load_models, planner_config, shipped_models, steps_bar};
-use crate::runs::runs;
+use subdiff_experiment::provenance::load_models;
+use subdiff_experiment::runs;
+use subdiff_experiment::variant::{chosen_config, shipped_models};
+
+use crate::eval::steps_bar;
 use crate::{episode_plot, report, report_page};
 
 /// Options of `subdiff demo`.
@@ -59,7 +62,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         format!("no {} pair named `{name}`", task.name())
     })?;
     let model = task.model();
-    let config = planner_config(task.name(), args.method, args.config.as_deref())?;
+    let config = chosen_config(task.name(), args.method, args.config.as_deref())?;
     say!(
         "{} pair `{}`: {} keypoints, {} ms control steps, {} with MPPI's K = {}, H = {}",
         task.name(),

@@ -1,18 +1,18 @@
 //! `subdiff eval`: runs a method on a task's test pairs in closed loop and reports the paper's
 //! metric (per pair the minimum distance to the goal over the episode, then mean ± std).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use subdiff_planner::{Method, Models, PlannerConfig};
+use subdiff_experiment::table::read_pairs;
+use subdiff_experiment::variant::{chosen_config, shipped_models};
+use subdiff_experiment::{Episodes, Store, runs};
+use subdiff_planner::Method;
 use subdiff_sdf::Scene;
-use subdiff_tasks::{Task, TestSet, task_by_name};
+use subdiff_tasks::task_by_name;
 
-use crate::episodes::{self, Episodes};
-use crate::kept::Keeper;
-use crate::runs::runs;
-use crate::{origin, report, report_page};
+use crate::{episode_plot, episodes, report, report_page};
 
 /// Options of `subdiff eval`.
 #[derive(clap::Args)]
@@ -55,25 +55,6 @@ pub struct EvalArgs {
     out: Option<PathBuf>,
 }
 
-/// A task's test set (from `pairs`, or the task's own), kept to the pairs named in `only`
-/// when it names any.
-pub fn read_pairs(task: &dyn Task, pairs: Option<&Path>, only: &[String]) -> Result<TestSet> {
-    let path = pairs.map_or_else(|| task.test_set_path(), Path::to_path_buf);
-    let mut set = TestSet::read(&path, task)?;
-    if !only.is_empty() {
-        set.pairs.retain(|p| only.contains(&p.name));
-        if set.pairs.is_empty() {
-            bail!("no pair of {} is named {only:?}", path.display());
-        }
-    }
-    Ok(set)
-}
-
-/// The shipped models of a task: `assets/checkpoints/<task>`.
-pub fn shipped_models(task: &str) -> PathBuf {
-    subdiff_tasks::assets_dir().join("checkpoints").join(task)
-}
-
 /// A progress bar over `total` control steps, its message the episode and its distance.
 pub fn steps_bar(total: u64) -> ProgressBar {
     ProgressBar::new(total).with_style(
@@ -85,23 +66,6 @@ pub fn steps_bar(total: u64) -> ProgressBar {
     )
 }
 
-/// The models `method` needs from `dir`, refused if made for another task or simulation.
-pub fn load_models(dir: &Path, method: Method, task: &dyn Task) -> Result<Models> {
-    origin::check_models(dir, method.folders(), task)?;
-    Models::load(dir, method).with_context(|| format!("loading the models of {method}"))
-}
-
-/// The planner config at `path`, or the project's chosen one for `method` on `task`
-/// ([`subdiff_planner::chosen_config_files`]).
-pub fn planner_config(task: &str, method: Method, path: Option<&Path>) -> Result<PlannerConfig> {
-    match path {
-        Some(path) => Ok(PlannerConfig::read(path)?),
-        None => Ok(subdiff_planner::read_planner_layers(
-            &subdiff_planner::chosen_config_files(task, method),
-        )?),
-    }
-}
-
 /// Runs the evaluation and writes `results.json`, `distances.csv`, `plot.svg` and
 /// `report.html` (plus each episode and its plot in `episodes/`, from which an interrupted run
 /// resumes).
@@ -109,7 +73,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     anyhow::ensure!(!args.seeds.is_empty(), "--seeds needs at least one seed");
     let task = task_by_name(&args.task)?;
     let set = read_pairs(task.as_ref(), args.pairs.as_deref(), &args.only)?;
-    let config = planner_config(&args.task, args.method, args.config.as_deref())?;
+    let config = chosen_config(&args.task, args.method, args.config.as_deref())?;
     let models_dir = args
         .models
         .clone()
@@ -121,20 +85,21 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         .unwrap_or_else(|| runs(&format!("eval/{}-{}", task.name(), args.method.name())));
     // Each finished episode is kept in `<out>/episodes/` under the key of all that decides
     // it, so that an interrupted (or repeated) evaluation recomputes only what would change.
-    let keeper = Keeper::new(
+    let store = Store::new(
         &out.join("episodes"),
         task.as_ref(),
         args.method,
         &config,
         &models_dir,
-    )?;
+    )?
+    .with_attachment("svg", episode_plot::write);
     let mut episodes = Episodes::new(
         task.as_ref(),
         args.method,
         &config,
         &models_dir,
         args.threads,
-        keeper,
+        store,
         steps,
     )?;
     let slots: Vec<_> = args
@@ -165,7 +130,13 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let mut measures = Vec::new();
     for (seed, pair, slot) in slots {
         bar.set_message(format!("{} seed {seed}", pair.name));
-        let (record, kept) = episodes.get(slot, pair, seed, &bar)?;
+        let before = bar.position();
+        let mut step_done = |done: usize, distance: f64| {
+            bar.set_position(before + done as u64);
+            bar.set_message(format!("{} seed {seed}, {distance:.1} cm", pair.name));
+        };
+        let (record, kept) = episodes.get(slot, pair, seed, &mut step_done)?;
+        bar.set_position(before + steps as u64);
         let measured = record.obstacle_measures(&obstacles[pair.name.as_str()]);
         // `println` through the bar, so that lines show without a terminal too.
         bar.suspend(|| say!("{}", episodes::line(&record, seed, measured, kept)));

@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use subdiff_nn::checkpoint;
 use subdiff_tasks::task_by_name;
 
-use crate::origin;
+use subdiff_experiment::provenance;
 
 /// Options of `subdiff migrate`.
 #[derive(clap::Args)]
@@ -25,7 +25,7 @@ pub struct MigrateArgs {
 /// Records the origin in each checkpoint of the folder that has none.
 pub fn run(args: &MigrateArgs) -> Result<()> {
     let task = task_by_name(&args.task)?;
-    let expected = origin::expected(task.as_ref());
+    let expected = provenance::expected(task.as_ref());
     let mut found = 0;
     for folder in ["diffuser", "reachability"] {
         let dir = args.models.join(folder);

@@ -21,8 +21,9 @@ use subdiff_reachability::{ReachabilityModel, split};
 use subdiff_tasks::task_by_name;
 
 use crate::collect::default_dataset;
+use crate::report;
 use crate::train::default_run;
-use crate::{origin, report};
+use subdiff_experiment::provenance;
 
 /// Options of `subdiff sample`.
 #[derive(clap::Args)]
@@ -86,7 +87,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
     let out = args.out.clone().unwrap_or_else(|| run.join("quality.json"));
     report::prepare_output_file(&out, "report")?;
     let device = Device::Cpu;
-    origin::check_models(&run, &["diffuser", "reachability"], task.as_ref())?;
+    provenance::check_models(&run, &["diffuser", "reachability"], task.as_ref())?;
     let mut model = SubgoalDiffuser::load(&run.join("diffuser"), &device)?;
     if let Some(clip) = args.clip {
         model = model.with_clip_denoised(clip);
@@ -105,7 +106,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| default_dataset(task.name()));
     let dataset = Dataset::read(&dataset_path)?;
-    origin::check_dataset(&dataset_path, &dataset, task.as_ref())?;
+    provenance::check_dataset(&dataset_path, &dataset, task.as_ref())?;
     let held_out = split(&dataset, reach.config().holdout_every, true);
     let truncations = truncations(
         &dataset,

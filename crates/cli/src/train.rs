@@ -5,28 +5,23 @@
 //! trajectories.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use anyhow::{Context, Result};
-use candle_core::Device;
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::Deserialize;
 use subdiff_baselines::{
-    BaselineTrainConfig, BaselineTrainer, DecisionDiffuser, DecisionTrainConfig, DiffusionPolicy,
-    Learned, PolicyTrainConfig,
+    BaselineTrainConfig, BaselineTrainer, DecisionDiffuser, DiffusionPolicy, Learned,
 };
 use subdiff_dataset::Dataset;
-use subdiff_diffusion::{
-    CloudSpec, DiffusionTrainer, GlobalScene, LocalScene, SceneConfig,
-    TrainConfig as DiffusionTrainConfig, VolumeSpec,
-};
+use subdiff_diffusion::DiffusionTrainer;
+use subdiff_experiment::training::{self, Scene, Trained};
+use subdiff_experiment::{provenance, runs};
+use subdiff_nn::Trainer;
 use subdiff_planner::Method;
-use subdiff_reachability::{ReachabilityConfig, Trainer, evaluate, split};
-use subdiff_tasks::{Task, task_by_name};
+use subdiff_reachability::{ReachabilityTrainer, evaluate, split};
+use subdiff_tasks::task_by_name;
 
 use crate::collect::default_dataset;
-use crate::runs::runs;
-use crate::{curve, origin, report};
+use crate::curve;
 
 /// Options of `subdiff train`.
 #[derive(clap::Args)]
@@ -72,55 +67,15 @@ enum SceneChoice {
     Both,
 }
 
-impl SceneChoice {
-    /// Sets `config`'s encoders to this choice, an added one with `task`'s grid (its workspace)
-    /// and point cloud (its surface).
-    fn apply(self, config: &mut SceneConfig, task: &dyn Task) {
-        let (global, local) = match self {
-            Self::None => (false, false),
-            Self::Global => (true, false),
-            Self::Local => (false, true),
-            Self::Both => (true, true),
-        };
-        let workspace = task.workspace();
-        let surface = task.surface();
-        config.global = global.then(|| {
-            config.global.take().unwrap_or_else(|| GlobalScene {
-                volume: VolumeSpec::over(workspace.min, workspace.max),
-                cnn: Default::default(),
-            })
-        });
-        config.local = local.then(|| {
-            config.local.take().unwrap_or_else(|| {
-                LocalScene::over(CloudSpec {
-                    segments: surface.segments,
-                    quads: surface.quads,
-                    ..CloudSpec::default()
-                })
-            })
-        });
+impl From<SceneChoice> for Scene {
+    fn from(choice: SceneChoice) -> Self {
+        match choice {
+            SceneChoice::None => Scene::None,
+            SceneChoice::Global => Scene::Global,
+            SceneChoice::Local => Scene::Local,
+            SceneChoice::Both => Scene::Both,
+        }
     }
-}
-
-/// The training config file.
-#[derive(Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct TrainConfig {
-    /// Steps between checkpoints.
-    #[serde(default = "default_checkpoint_every")]
-    checkpoint_every: usize,
-    /// The reachability model.
-    #[serde(default)]
-    reachability: ReachabilityConfig,
-    /// The subgoal diffuser (its state and global sizes follow the dataset).
-    #[serde(default)]
-    diffusion: DiffusionTrainConfig,
-    /// The Diffusion Policy baseline (its conditioning size follows the dataset).
-    #[serde(default)]
-    policy: PolicyTrainConfig,
-    /// The Decision Diffuser baseline (its state size follows the dataset).
-    #[serde(default)]
-    decision: DecisionTrainConfig,
 }
 
 /// A task's training run when no folder is named: `runs/train/<task>`.
@@ -128,95 +83,55 @@ pub fn default_run(task: &str) -> PathBuf {
     runs(&format!("train/{task}"))
 }
 
-fn default_checkpoint_every() -> usize {
-    500
-}
-
-/// The default training config, `assets/configs/default.toml`: every config file is read over
-/// it.
-fn default_config() -> PathBuf {
-    subdiff_tasks::assets_dir()
-        .join("configs")
-        .join("default.toml")
-}
-
-/// The training config at `path`, field by field over the default one: a field the file does
-/// not set is default.toml's (an empty file is exactly default.toml), not the library's.
-fn read_config(path: &Path) -> Result<TrainConfig> {
-    subdiff_planner::read_layers(&[default_config(), path.to_path_buf()])
-        .context("invalid training config")
-}
-
 /// Trains (or resumes), then evaluates.
 pub fn run(args: &TrainArgs) -> Result<()> {
-    let config_path = args.config.clone().unwrap_or_else(default_config);
-    let config = read_config(&config_path)?;
+    let config_path = args.config.clone().unwrap_or_else(training::default_config);
+    let config = training::read_config(&config_path)?;
     let dataset_path = args
         .dataset
         .clone()
         .unwrap_or_else(|| default_dataset(&args.task));
     let dataset = Dataset::read(&dataset_path)?;
     let task = task_by_name(&args.task)?;
-    origin::check_dataset(&dataset_path, &dataset, task.as_ref())?;
-    // Every value is checked, and both stages set up, before either trains.
-    anyhow::ensure!(
-        config.checkpoint_every >= 1,
-        "{}: checkpoint_every must be at least 1",
-        config_path.display()
-    );
-    config
-        .reachability
-        .validate()
-        .map_err(|p| anyhow::anyhow!("{}: reachability: {p}", config_path.display()))?;
+    provenance::check_dataset(&dataset_path, &dataset, task.as_ref())?;
     let out = args.out.clone().unwrap_or_else(|| default_run(&args.task));
+    // The trajectories the diffuser and the baselines train on: the reachability split's.
+    let ids = || split(&dataset, config.reachability.holdout_every, false);
+    let run = Run {
+        checkpoint_every: config.checkpoint_every,
+        config_path: &config_path,
+        dataset_path: &dataset_path,
+    };
     match args.method {
         Method::SubgoalDiffuser | Method::StraightLine => {}
         Method::DiffusionPolicy => {
-            let run = BaselineRun::new(&config, &config_path, &dataset, &dataset_path, &out);
-            return run.train::<DiffusionPolicy>(&config.policy);
+            return run.baseline::<DiffusionPolicy>(&config.policy, &dataset, ids(), &out);
         }
         Method::DecisionDiffuser => {
-            let run = BaselineRun::new(&config, &config_path, &dataset, &dataset_path, &out);
-            return run.train::<DecisionDiffuser>(&config.decision);
+            return run.baseline::<DecisionDiffuser>(&config.decision, &dataset, ids(), &out);
         }
         other => anyhow::bail!(
             "{other} has no trained model of its own (train trains subgoal-diffuser, \
              straight-line, diffusion-policy or decision-diffuser)"
         ),
     }
+    // Both stages are set up, every value checked, before either trains.
     let reachability_dir = out.join("reachability");
-    let device = Device::Cpu;
-    let mut trainer = if reachability_dir.join("checkpoint.toml").exists() {
-        let trainer = Trainer::resume(&reachability_dir, &dataset, &device)?;
-        let saved = ReachabilityConfig {
-            steps: config.reachability.steps,
-            ..trainer.model().config().clone()
-        };
-        ensure_same_run(
-            &reachability_dir,
-            saved == config.reachability,
-            &config_path,
-        )?;
-        say!(
-            "resuming {} at step {}",
-            reachability_dir.display(),
-            trainer.steps()
-        );
-        trainer
-    } else {
-        Trainer::new(&config.reachability, &dataset, &device)
-            .with_context(|| format!("{}", dataset_path.display()))?
-    };
+    let mut trainer: ReachabilityTrainer =
+        run.open(&reachability_dir, &config.reachability, &dataset)?;
     let diffuser = match args.method {
-        Method::SubgoalDiffuser => Some(diffuser_stage(
-            &config,
-            &config_path,
-            &dataset,
-            &dataset_path,
-            task.as_ref(),
-            args.scene,
-            &out,
-        )?),
+        Method::SubgoalDiffuser => {
+            let diffusion = training::diffusion_config(
+                &config.diffusion,
+                &dataset,
+                task.as_ref(),
+                args.scene.map(Scene::from),
+            )
+            .with_context(|| format!("{}: diffusion", config_path.display()))?;
+            let dir = out.join("diffuser");
+            let trainer: DiffusionTrainer = run.open(&dir, &diffusion, (&dataset, ids()))?;
+            Some((trainer, diffusion, dir))
+        }
         _ => None,
     };
     say!(
@@ -228,13 +143,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         dataset_path.display(),
         dataset.len()
     );
-    run_stage(
-        "reachability",
-        &mut trainer,
-        &reachability_dir,
-        config.reachability.steps as u64,
-        config.checkpoint_every,
-    )?;
+    let budget = ReachabilityTrainer::budget(&config.reachability);
+    run.train("reachability", &mut trainer, &reachability_dir, budget)?;
     say!("validation of the soft-minimum temperature α (held-out pairs):");
     for alpha in [1.0, 2.0, 4.0, 8.0, 16.0] {
         let e = evaluate(&trainer.model().with_temperature(alpha), &dataset, 4000, 1)?;
@@ -277,7 +187,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         );
     }
 
-    if let Some((mut diffuser, diffusion, diffuser_dir)) = diffuser {
+    if let Some((mut diffuser, diffusion, dir)) = diffuser {
         let scene = &diffusion.model.scene;
         let encoders = match (&scene.global, &scene.local) {
             (None, None) => "none",
@@ -292,110 +202,69 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             diffusion.steps,
             diffusion.batch_size
         );
-        run_stage(
-            "diffuser",
-            &mut diffuser,
-            &diffuser_dir,
-            diffusion.steps as u64,
-            config.checkpoint_every,
-        )?;
+        let budget = DiffusionTrainer::budget(&diffusion);
+        run.train("diffuser", &mut diffuser, &dir, budget)?;
     }
     Ok(())
 }
 
-/// The diffuser's stage, set up (or resumed) in `out/diffuser` before anything trains, on the
-/// reachability split's training trajectories; its state size follows the dataset.
-fn diffuser_stage<'a>(
-    config: &TrainConfig,
-    config_path: &Path,
-    dataset: &'a Dataset,
-    dataset_path: &Path,
-    task: &dyn Task,
-    scene: Option<SceneChoice>,
-    out: &Path,
-) -> Result<(DiffusionTrainer<'a>, DiffusionTrainConfig, PathBuf)> {
-    let device = Device::Cpu;
-    let mut diffusion = config.diffusion.clone();
-    let d = dataset.num_keypoints() * 3;
-    diffusion.model.unet.state_dim = d;
-    if let Some(choice) = scene {
-        choice.apply(&mut diffusion.model.scene, task);
-    }
-    diffusion.model.unet.global_dim = 2 * d + diffusion.model.scene.feature();
-    diffusion
-        .validate()
-        .with_context(|| format!("{}: diffusion", config_path.display()))?;
-
-    let ids = split(dataset, config.reachability.holdout_every, false);
-    let diffuser_dir = out.join("diffuser");
-    let diffuser = if diffuser_dir.join("checkpoint.toml").exists() {
-        let trainer = DiffusionTrainer::resume(&diffuser_dir, dataset, ids, &device)?;
-        let saved = DiffusionTrainConfig {
-            steps: diffusion.steps,
-            ..trainer.config().clone()
-        };
-        ensure_same_run(&diffuser_dir, saved == diffusion, config_path)?;
-        say!(
-            "resuming {} at step {}",
-            diffuser_dir.display(),
-            trainer.steps()
-        );
-        trainer
-    } else {
-        DiffusionTrainer::new(&diffusion, dataset, ids, &device)
-            .with_context(|| format!("{}", dataset_path.display()))?
-    };
-    Ok((diffuser, diffusion, diffuser_dir))
-}
-
-/// Where a baseline trains: on the trajectories the diffuser trains on (the reachability
-/// split's), into `<out>/<its method's folder>`.
-struct BaselineRun<'a> {
-    config: &'a TrainConfig,
+/// What every stage of one `train` shares: its checkpoint interval and its files, for messages.
+struct Run<'a> {
+    checkpoint_every: usize,
     config_path: &'a Path,
-    dataset: &'a Dataset,
     dataset_path: &'a Path,
-    out: &'a Path,
 }
 
-impl<'a> BaselineRun<'a> {
-    fn new(
-        config: &'a TrainConfig,
-        config_path: &'a Path,
-        dataset: &'a Dataset,
-        dataset_path: &'a Path,
-        out: &'a Path,
-    ) -> Self {
-        Self {
-            config,
-            config_path,
-            dataset,
-            dataset_path,
-            out,
+impl Run<'_> {
+    /// The stage in `dir`, resumed (of the same config, its steps aside) or started.
+    fn open<T: Trainer>(&self, dir: &Path, config: &T::Config, data: T::Data) -> Result<T>
+    where
+        T::Error: std::error::Error + Send + Sync + 'static,
+    {
+        let (trainer, resumed) = training::open::<T>(dir, config, data)
+            .with_context(|| format!("training with {}", self.config_path.display()))?;
+        if resumed {
+            say!("resuming {} at step {}", dir.display(), trainer.steps());
         }
+        Ok(trainer)
     }
 
-    /// Trains (or resumes) the baseline `M` of `wanted`.
-    fn train<M: Learned>(&self, wanted: &BaselineTrainConfig<M::Config>) -> Result<()> {
+    /// Trains `trainer` in `dir` to `total` steps with a progress bar and a loss curve.
+    fn train<T: Trainer>(&self, name: &str, trainer: &mut T, dir: &Path, total: u64) -> Result<()>
+    where
+        T::Error: std::error::Error + Send + Sync + 'static,
+    {
+        let mut bar = Bar {
+            name: name.to_string(),
+            bar: ProgressBar::hidden(),
+        };
+        let Trained { steps, seconds } =
+            training::train(name, trainer, dir, total, self.checkpoint_every, &mut bar)?;
+        bar.bar.finish_and_clear();
+        if steps > 0 {
+            say!(
+                "{name}: trained {steps} steps in {seconds:.1} s ({:.1} ms a step); checkpoint in {}",
+                1e3 * seconds / steps as f64,
+                dir.display()
+            );
+        }
+        Ok(())
+    }
+
+    /// Trains (or resumes) the baseline `M` of `wanted` on the trajectories `ids`, into
+    /// `<out>/<its method's folder>`.
+    fn baseline<M: Learned>(
+        &self,
+        wanted: &BaselineTrainConfig<M::Config>,
+        dataset: &Dataset,
+        ids: Vec<usize>,
+        out: &Path,
+    ) -> Result<()> {
         wanted
             .validate()
             .with_context(|| format!("{}: {}", self.config_path.display(), M::KIND))?;
-        let ids = split(self.dataset, self.config.reachability.holdout_every, false);
-        let dir = self.out.join(M::KIND);
-        let device = Device::Cpu;
-        let mut trainer = if dir.join("checkpoint.toml").exists() {
-            let trainer = BaselineTrainer::<M>::resume(&dir, self.dataset, ids, &device)?;
-            let saved = BaselineTrainConfig {
-                steps: wanted.steps,
-                ..trainer.config().clone()
-            };
-            ensure_same_run(&dir, &saved == wanted, self.config_path)?;
-            say!("resuming {} at step {}", dir.display(), trainer.steps());
-            trainer
-        } else {
-            BaselineTrainer::<M>::new(wanted, self.dataset, ids, &device)
-                .with_context(|| format!("{}", self.dataset_path.display()))?
-        };
+        let dir = out.join(M::KIND);
+        let mut trainer: BaselineTrainer<M> = self.open(&dir, wanted, (dataset, ids))?;
         say!(
             "{}, {} steps of {} samples from {}",
             trainer.model().describe(),
@@ -403,176 +272,39 @@ impl<'a> BaselineRun<'a> {
             wanted.batch_size,
             self.dataset_path.display()
         );
-        let total = wanted.steps as u64;
-        run_stage(
+        self.train(
             M::KIND,
             &mut trainer,
             &dir,
-            total,
-            self.config.checkpoint_every,
+            BaselineTrainer::<M>::budget(wanted),
         )
     }
 }
 
-/// A run resumes only with the config it started with; its steps may grow.
-fn ensure_same_run(dir: &Path, same: bool, config_path: &Path) -> Result<()> {
-    anyhow::ensure!(
-        same,
-        "{} holds a run with another config than {} (only `steps` may change); remove it or pick another --out",
-        dir.display(),
-        config_path.display()
-    );
-    Ok(())
+/// A stage's progress: a bar over its steps with the last loss; the loss curve, `losses.png`,
+/// drawn at each checkpoint.
+struct Bar {
+    name: String,
+    bar: ProgressBar,
 }
 
-/// A model being trained step by step.
-trait Stage {
-    fn steps(&self) -> u64;
-    fn step(&mut self) -> Result<f32>;
-    fn save(&self, dir: &Path) -> Result<()>;
-}
-
-impl Stage for Trainer<'_> {
-    fn steps(&self) -> u64 {
-        Trainer::steps(self)
-    }
-    fn step(&mut self) -> Result<f32> {
-        Ok(Trainer::step(self)?)
-    }
-    fn save(&self, dir: &Path) -> Result<()> {
-        Ok(Trainer::save(self, dir)?)
-    }
-}
-
-impl Stage for DiffusionTrainer<'_> {
-    fn steps(&self) -> u64 {
-        DiffusionTrainer::steps(self)
-    }
-    fn step(&mut self) -> Result<f32> {
-        Ok(DiffusionTrainer::step(self)?)
-    }
-    fn save(&self, dir: &Path) -> Result<()> {
-        Ok(DiffusionTrainer::save(self, dir)?)
-    }
-}
-
-impl<M: Learned> Stage for BaselineTrainer<'_, M> {
-    fn steps(&self) -> u64 {
-        BaselineTrainer::steps(self)
-    }
-    fn step(&mut self) -> Result<f32> {
-        Ok(BaselineTrainer::step(self)?)
-    }
-    fn save(&self, dir: &Path) -> Result<()> {
-        Ok(BaselineTrainer::save(self, dir)?)
-    }
-}
-
-/// Trains `stage` up to `total` steps with a progress bar, appending to `<dir>/losses.csv`
-/// and checkpointing (with the losses and their plot, `losses.png`) every `checkpoint_every`
-/// steps and at the end.
-fn run_stage(
-    name: &str,
-    stage: &mut dyn Stage,
-    dir: &Path,
-    total: u64,
-    checkpoint_every: usize,
-) -> Result<()> {
-    let bar = ProgressBar::new(total).with_style(
-        ProgressStyle::with_template(&format!("{name} [{{bar:30}}] {{pos}}/{{len}} steps, loss {{msg}}, {{elapsed}} elapsed, ETA {{eta}}"))
-            .expect("a valid template")
-            .progress_chars("=> "),
-    );
-    bar.set_position(stage.steps());
-    let losses_path = dir.join("losses.csv");
-    let mut losses = std::fs::read_to_string(&losses_path)
-        .map(|csv| curve::parse(&csv))
-        .unwrap_or_default();
-    let (began, start) = (Instant::now(), stage.steps());
-    while stage.steps() < total {
-        let loss = stage.step()?;
-        anyhow::ensure!(
-            loss.is_finite(),
-            "{name}: the loss became {loss} at step {}",
-            stage.steps()
+impl training::Progress for Bar {
+    fn start(&mut self, name: &str, from: u64, total: u64) {
+        self.bar = ProgressBar::new(total).with_style(
+            ProgressStyle::with_template(&format!("{name} [{{bar:30}}] {{pos}}/{{len}} steps, loss {{msg}}, {{elapsed}} elapsed, ETA {{eta}}"))
+                .expect("a valid template")
+                .progress_chars("=> "),
         );
-        losses.push((stage.steps(), loss));
-        bar.set_message(format!("{loss:.4}"));
-        bar.set_position(stage.steps());
-        if stage.steps().is_multiple_of(checkpoint_every as u64) || stage.steps() == total {
-            stage.save(dir)?;
-            report::atomic_write(&losses_path, curve::to_csv(&losses).as_bytes())?;
-            curve::write_png(
-                &dir.join("losses.png"),
-                &format!("{name}: training loss"),
-                &losses,
-            )?;
-        }
+        self.bar.set_position(from);
     }
-    bar.finish_and_clear();
-    let trained = stage.steps() - start;
-    if trained > 0 {
-        let seconds = began.elapsed().as_secs_f64();
-        say!(
-            "{name}: trained {trained} steps in {seconds:.1} s ({:.1} ms a step); checkpoint in {}",
-            1e3 * seconds / trained as f64,
-            dir.display()
-        );
+
+    fn step(&mut self, steps: u64, loss: f32) {
+        self.bar.set_message(format!("{loss:.4}"));
+        self.bar.set_position(steps);
     }
-    Ok(())
-}
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_config_file_overrides_default_toml_field_by_field() {
-        let dir = tempfile::tempdir().unwrap();
-        let empty = dir.path().join("empty.toml");
-        std::fs::write(&empty, "").unwrap();
-        let default = read_config(&default_config()).unwrap();
-        assert_eq!(read_config(&empty).unwrap(), default);
-        // Not the library's defaults, which differ (and stay what older checkpoints mean).
-        let library: TrainConfig = toml::from_str("").unwrap();
-        assert_ne!(library.diffusion.steps, default.diffusion.steps);
-
-        // quick.toml: what it sets, and default.toml's values where it is silent.
-        let quick_path = default_config().with_file_name("quick.toml");
-        let quick = read_config(&quick_path).unwrap();
-        assert_eq!((quick.diffusion.steps, quick.diffusion.batch_size), (30, 8));
-        assert_eq!(quick.diffusion.model.hierarchy, [2, 3, 5]);
-        assert_eq!(
-            quick.diffusion.optimizer.learning_rate,
-            default.diffusion.optimizer.learning_rate
-        );
-        assert_eq!(
-            quick.diffusion.model.prediction,
-            default.diffusion.model.prediction
-        );
-        assert_eq!(quick.reachability.bins, default.reachability.bins);
-        assert_eq!((quick.policy.steps, quick.policy.model.unet.dim), (30, 16));
-        assert_eq!(quick.policy.model.horizon, 16);
-        assert_eq!(default.policy.optimizer.learning_rate, 1e-4);
-
-        // One field deep in a table, with the rest of that table kept.
-        let one = dir.path().join("one.toml");
-        std::fs::write(&one, "[diffusion.model.unet]\ndim = 64\n").unwrap();
-        let one = read_config(&one).unwrap();
-        assert_eq!(one.diffusion.model.unet.dim, 64);
-        assert_eq!(
-            one.diffusion.model.unet.kernel,
-            default.diffusion.model.unet.kernel
-        );
-        assert_eq!(one.diffusion.steps, default.diffusion.steps);
-
-        // Unknown keys are still refused by name, with the user's file named.
-        let typo = dir.path().join("typo.toml");
-        std::fs::write(&typo, "[diffusion]\nbatchsize = 3\n").unwrap();
-        let err = format!("{:#}", read_config(&typo).unwrap_err());
-        assert!(
-            err.contains("typo.toml") && err.contains("batchsize"),
-            "{err}"
-        );
+    fn checkpoint(&mut self, dir: &Path, losses: &[(u64, f32)]) -> Result<()> {
+        let title = format!("{}: training loss", self.name);
+        curve::write_png(&dir.join("losses.png"), &title, losses)
     }
 }

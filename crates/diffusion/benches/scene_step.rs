@@ -22,6 +22,7 @@ use subdiff_diffusion::{
     SceneCnnConfig, SceneConfig, SceneVolume, TrainConfig, VolumeSpec, gaussian,
 };
 use subdiff_nn::Params;
+use subdiff_nn::Trainer;
 use subdiff_sdf::{Pose, Shape};
 
 const HORIZON: usize = 100;

@@ -23,6 +23,7 @@
 //! use candle_core::Device;
 //! use subdiff_dataset::{Dataset, DatasetMeta, Trajectory};
 //! use subdiff_diffusion::{DiffusionTrainer, LevelQuery, Sampler, TrainConfig};
+//! use subdiff_nn::Trainer;
 //!
 //! // Eight straight-line trajectories of one keypoint (D = 3), 16 steps each.
 //! let meta = DatasetMeta {

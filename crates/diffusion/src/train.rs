@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use subdiff_dataset::Dataset;
 use subdiff_nn::checkpoint::{self, Origin};
-use subdiff_nn::{AdamWConfig, Normalizer, Params, Training};
+use subdiff_nn::{AdamWConfig, Normalizer, Params, Trainer, Training};
 
 use crate::data::{LevelBatch, level_batch};
 use crate::error::{DiffusionError, Result};
@@ -225,8 +225,80 @@ impl<'a> DiffusionTrainer<'a> {
         self.model.scene_features(&volumes, &scenes, &states)
     }
 
-    /// One step; returns the batch's denoising loss.
-    pub fn step(&mut self) -> Result<f32> {
+    /// The model being trained (its current weights).
+    pub fn model(&self) -> &SubgoalDiffuser {
+        &self.model
+    }
+
+    /// A copy of the model with the EMA weights (the one to sample from).
+    pub fn ema_model(&self) -> Result<SubgoalDiffuser> {
+        let device = self.model.unet().params().device().clone();
+        let model = SubgoalDiffuser::new(
+            &self.config.model,
+            self.model.normalizer().clone(),
+            Params::new(self.config.seed, &device),
+        )?;
+        model
+            .unet()
+            .params()
+            .load(self.training.ema().averages(), "")
+            .map_err(DiffusionError::Config)?;
+        Ok(model)
+    }
+
+    /// The EMA weights by name.
+    pub fn ema(&self) -> &BTreeMap<String, Tensor> {
+        self.training.ema().averages()
+    }
+}
+
+impl<'a> Trainer for DiffusionTrainer<'a> {
+    type Data = (&'a Dataset, Vec<usize>);
+    type Config = TrainConfig;
+    type Error = DiffusionError;
+
+    fn start(config: &TrainConfig, (dataset, ids): Self::Data, device: &Device) -> Result<Self> {
+        Self::new(config, dataset, ids, device)
+    }
+
+    fn resume(dir: &Path, (dataset, ids): Self::Data, device: &Device) -> Result<Self> {
+        let saved = checkpoint::load(dir, KIND, device)?;
+        let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
+        let config = saved_config(&saved).map_err(mismatch)?;
+        // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
+        let params = Params::new(config.seed, device).with_limit(saved.scalars());
+        let mut trainer = Self::with_params(&config, dataset, ids, params)?;
+        saved.ensure_origin(dir, &trainer.origin)?;
+        trainer
+            .training
+            .restore(trainer.model.unet().params(), saved.step, &saved.tensors)
+            .map_err(mismatch)?;
+        trainer
+            .model
+            .set_normalizer(Normalizer::from_named(&saved.tensors).map_err(mismatch)?);
+        Ok(trainer)
+    }
+
+    fn config(&self) -> &TrainConfig {
+        &self.config
+    }
+
+    fn budget(config: &TrainConfig) -> u64 {
+        config.steps as u64
+    }
+
+    fn with_budget(config: &TrainConfig, steps: u64) -> TrainConfig {
+        TrainConfig {
+            steps: steps as usize,
+            ..config.clone()
+        }
+    }
+
+    fn steps(&self) -> u64 {
+        self.training.steps()
+    }
+
+    fn step(&mut self) -> Result<f32> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed);
         rng.set_stream(self.training.steps() + 1);
         let batch = level_batch(
@@ -288,44 +360,7 @@ impl<'a> DiffusionTrainer<'a> {
         Ok(loss.to_scalar::<f32>()?)
     }
 
-    /// The training config.
-    pub fn config(&self) -> &TrainConfig {
-        &self.config
-    }
-
-    /// Steps taken.
-    pub fn steps(&self) -> u64 {
-        self.training.steps()
-    }
-
-    /// The model being trained (its current weights).
-    pub fn model(&self) -> &SubgoalDiffuser {
-        &self.model
-    }
-
-    /// A copy of the model with the EMA weights (the one to sample from).
-    pub fn ema_model(&self) -> Result<SubgoalDiffuser> {
-        let device = self.model.unet().params().device().clone();
-        let model = SubgoalDiffuser::new(
-            &self.config.model,
-            self.model.normalizer().clone(),
-            Params::new(self.config.seed, &device),
-        )?;
-        model
-            .unet()
-            .params()
-            .load(self.training.ema().averages(), "")
-            .map_err(DiffusionError::Config)?;
-        Ok(model)
-    }
-
-    /// The EMA weights by name.
-    pub fn ema(&self) -> &BTreeMap<String, Tensor> {
-        self.training.ema().averages()
-    }
-
-    /// Saves weights, EMA (`ema.<name>`), optimiser moments, normaliser and config to `dir`.
-    pub fn save(&self, dir: &Path) -> Result<()> {
+    fn save(&self, dir: &Path) -> Result<()> {
         let params = self.model.unet().params();
         let mut tensors = self.training.tensors(params)?;
         tensors.extend(self.model.normalizer().named_tensors(params.device())?);
@@ -339,30 +374,6 @@ impl<'a> DiffusionTrainer<'a> {
             Some(&self.origin),
             &tensors,
         )?)
-    }
-
-    /// Resumes the run saved in `dir` on the trajectories `ids` of `dataset`.
-    pub fn resume(
-        dir: &Path,
-        dataset: &'a Dataset,
-        ids: Vec<usize>,
-        device: &Device,
-    ) -> Result<Self> {
-        let saved = checkpoint::load(dir, KIND, device)?;
-        let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
-        let config = saved_config(&saved).map_err(mismatch)?;
-        // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
-        let params = Params::new(config.seed, device).with_limit(saved.scalars());
-        let mut trainer = Self::with_params(&config, dataset, ids, params)?;
-        saved.ensure_origin(dir, &trainer.origin)?;
-        trainer
-            .training
-            .restore(trainer.model.unet().params(), saved.step, &saved.tensors)
-            .map_err(mismatch)?;
-        trainer
-            .model
-            .set_normalizer(Normalizer::from_named(&saved.tensors).map_err(mismatch)?);
-        Ok(trainer)
     }
 }
 

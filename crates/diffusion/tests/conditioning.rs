@@ -13,6 +13,7 @@ use subdiff_diffusion::{
     VolumeSpec,
 };
 use subdiff_nn::AdamWConfig;
+use subdiff_nn::Trainer;
 use subdiff_sdf::Scene;
 
 fn global() -> GlobalScene {
@@ -198,7 +199,7 @@ fn checkpoints_carry_the_encoders_and_queries_need_the_scene() {
     }
     let dir = tempfile::tempdir().unwrap();
     first.save(dir.path()).unwrap();
-    let mut resumed = DiffusionTrainer::resume(dir.path(), &dataset, ids, &device).unwrap();
+    let mut resumed = DiffusionTrainer::resume(dir.path(), (&dataset, ids), &device).unwrap();
     for _ in 0..3 {
         assert_eq!(whole.step().unwrap(), resumed.step().unwrap());
     }

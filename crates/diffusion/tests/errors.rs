@@ -8,6 +8,7 @@ use subdiff_diffusion::{
     DiffuserConfig, DiffusionError, DiffusionTrainer, LevelQuery, Sampler, ScheduleConfig,
     TrainConfig, UnetConfig,
 };
+use subdiff_nn::Trainer;
 use subdiff_nn::checkpoint;
 
 /// A tiny diffuser for the toy dataset (3 coordinates a state).
@@ -135,9 +136,9 @@ fn bad_checkpoints_name_the_folder_and_the_problem() {
     let mut trainer = DiffusionTrainer::new(&tiny(), &dataset, ids.clone(), &device).unwrap();
     trainer.step().unwrap();
     trainer.save(dir.path()).unwrap();
-    assert!(DiffusionTrainer::resume(dir.path(), &dataset, ids.clone(), &device).is_ok());
+    assert!(DiffusionTrainer::resume(dir.path(), (&dataset, ids.clone()), &device).is_ok());
     let resume_error = |dir: &std::path::Path| -> String {
-        match DiffusionTrainer::resume(dir, &dataset, ids.clone(), &device) {
+        match DiffusionTrainer::resume(dir, (&dataset, ids.clone()), &device) {
             Ok(_) => panic!("{} resumed", dir.display()),
             Err(err) => {
                 eprintln!("{err}");

@@ -16,6 +16,7 @@ use subdiff_nn::AdamWConfig;
 mod common;
 
 use common::toy_dataset;
+use subdiff_nn::Trainer;
 
 fn config(coarse_to_fine: bool) -> TrainConfig {
     TrainConfig {
@@ -301,7 +302,7 @@ fn a_resumed_run_matches_an_uninterrupted_one() {
     );
     assert_eq!(loaded.normalizer(), first.model().normalizer());
     let mut resumed =
-        DiffusionTrainer::resume(dir.path(), &dataset, (0..64).collect(), &device).unwrap();
+        DiffusionTrainer::resume(dir.path(), (&dataset, (0..64).collect()), &device).unwrap();
     for _ in 4..10 {
         resumed.step().unwrap();
     }

@@ -6,6 +6,7 @@
 //! - [`AdamW`]: with explicit weight decay and saveable moments; [`Ema`], an average of the
 //!   weights paired with them by name; [`Training`], both with their part of a checkpoint;
 //! - [`Normalizer`]: per-feature statistics stored with the model;
+//! - [`Trainer`]: a model trained step by step, checkpointed, resumed exactly;
 //! - [`checkpoint`]: safetensors + TOML with a format version, written atomically;
 //! - [`Mlp`]: Linear + Mish layers under stable parameter names;
 //! - [`mish`] and [`group_norm`]: fused ops (one pass forward, one back), Mish's gradient
@@ -58,6 +59,7 @@ mod normalizer;
 mod params;
 mod pool;
 mod simd;
+mod trainer;
 mod training;
 
 pub use activation::mish;
@@ -73,4 +75,5 @@ pub use normalizer::Normalizer;
 pub use params::Params;
 pub use pool::group_max;
 pub use simd::KernelLevel;
+pub use trainer::Trainer;
 pub use training::Training;

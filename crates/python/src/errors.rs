@@ -43,8 +43,8 @@ pub fn task(err: TaskError) -> PyErr {
     }
 }
 
-/// A planner error (an unknown method, a bad config, models that are missing or for another
-/// task) as a `ValueError`.
-pub fn planner(err: subdiff_planner::Error) -> PyErr {
-    PyValueError::new_err(err.to_string())
+/// An error of the experiment layer (an unknown method, a bad config, models that are missing
+/// or made for another task) as a `ValueError`, its causes on one line.
+pub fn experiment(err: anyhow::Error) -> PyErr {
+    PyValueError::new_err(format!("{err:#}"))
 }

@@ -11,19 +11,22 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use subdiff_dynamics::{Observation, Simulator};
-use subdiff_planner::{Method, Models, PlannerConfig, chosen_config_files, read_planner_layers};
-use subdiff_tasks::{Episode, Planner, Task, assets_dir, task_by_name};
+use subdiff_experiment::Variant;
+use subdiff_planner::Method;
+use subdiff_tasks::{Episode, Planner, Task, task_by_name};
 
 use crate::errors;
 
 /// A closed-loop planner over a task's shipped models.
 ///
-/// `Planner.load(task, method, models=None, config=None, threads=0)`: `method` is one of
-/// `subgoal-diffuser`, `mppi`, `diffusion-policy`, `decision-diffuser`, `straight-line`;
-/// `models` a folder of trained models (default: the shipped `assets/checkpoints/<task>`),
-/// `config` a planner config TOML (default: the project's chosen one, as the command line's:
+/// `Planner.load(task, method, models=None, config=None, threads=0)`: `method` is a row of
+/// Table 1 as the command line's `table` names it (`subgoal-diffuser`, `mppi`,
+/// `diffusion-policy`, `decision-diffuser`, `straight-line`, or an ablation such as
+/// `no-redistribution`), built by the same rule: `models` a folder of trained models (default:
+/// the row's shipped ones, `assets/checkpoints/<task>` or its folder there), refused if made
+/// for another task; `config` a planner config TOML (default: the project's chosen one,
 /// `assets/configs/planner.toml`, with a task's own settings of the Subgoal Diffuser,
-/// `planner-<task>.toml`, read over it). Then
+/// `planner-<task>.toml`, read over it), an ablation's own file read over either. Then
 /// `reset(goal)` and, every control step, `plan(keypoints, gripper)`: the planner rolls out
 /// from a full MuJoCo state, fitted to the keypoints (from the previous step's fit).
 #[pyclass(name = "Planner", module = "subdiff", unsendable)]
@@ -49,23 +52,21 @@ impl PyPlanner {
         threads: usize,
     ) -> PyResult<Self> {
         let task: Arc<dyn Task> = task_by_name(task).map_err(errors::task)?.into();
-        let method: Method = method.parse().map_err(errors::planner)?;
-        if method == Method::Oracle {
+        let variant = Variant::by_name(method).map_err(errors::experiment)?;
+        if variant.method == Method::Oracle {
             return Err(PyValueError::new_err(
                 "the oracle reads a test pair's own goal script: it cannot plan from keypoints",
             ));
         }
-        let assets = assets_dir();
-        let models = models.unwrap_or_else(|| assets.join("checkpoints").join(task.name()));
+        let models = models.unwrap_or_else(|| variant.models(task.name()));
         let config = match config {
-            Some(path) => PlannerConfig::read(&path),
-            None => read_planner_layers(&chosen_config_files(task.name(), method)),
+            Some(path) => variant.config(&[path]),
+            None => variant.chosen_config(task.name()),
         }
-        .map_err(errors::planner)?;
-        let models = Models::load(&models, method).map_err(errors::planner)?;
-        let planner = method
-            .planner(task.model(), &config, &models, threads)
-            .map_err(errors::planner)?;
+        .map_err(errors::experiment)?;
+        let planner =
+            subdiff_experiment::planner(task.as_ref(), variant.method, &config, &models, threads)
+                .map_err(errors::experiment)?;
         Ok(Self {
             task,
             planner,

@@ -6,7 +6,7 @@
 //!
 //! - [`ReachabilityModel`]: the classifier, batched [`ReachabilityModel::distance`] and
 //!   [`ReachabilityModel::reachable`];
-//! - [`Trainer`]: cross-entropy training with checkpoints and exact resumption;
+//! - [`ReachabilityTrainer`]: cross-entropy training with checkpoints and exact resumption;
 //! - [`evaluate`]: MAE against a constant predictor, precision and recall at H.
 #![warn(missing_docs)]
 
@@ -22,4 +22,4 @@ pub use error::{ReachabilityError, Result};
 pub use eval::{Evaluation, evaluate};
 pub use model::{ReachabilityModel, soft_min};
 pub use pairs::{PairBatch, evaluation_pairs, far_pairs, split, training_pairs};
-pub use train::{KIND, Trainer, export};
+pub use train::{KIND, ReachabilityTrainer, export};

@@ -80,7 +80,7 @@ impl ReachabilityModel {
         }
     }
 
-    /// The model saved in the checkpoint folder `dir` (by `Trainer::save`), for inference.
+    /// The model saved in the checkpoint folder `dir` (by a [`ReachabilityTrainer`](crate::ReachabilityTrainer)'s save), for inference.
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
         Self::from_checkpoint(&checkpoint::load(dir, KIND, device)?, dir, device)
     }

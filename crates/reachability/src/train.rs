@@ -10,7 +10,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use subdiff_dataset::Dataset;
 use subdiff_nn::checkpoint::{self, Origin};
-use subdiff_nn::{AdamW, Normalizer};
+use subdiff_nn::{AdamW, Normalizer, Trainer};
 
 use crate::config::ReachabilityConfig;
 use crate::error::{ReachabilityError, Result};
@@ -21,7 +21,7 @@ use crate::pairs::{split, training_pairs};
 pub const KIND: &str = "reachability";
 
 /// A model being trained on a dataset.
-pub struct Trainer<'a> {
+pub struct ReachabilityTrainer<'a> {
     model: ReachabilityModel,
     optimizer: AdamW,
     dataset: &'a Dataset,
@@ -30,7 +30,7 @@ pub struct Trainer<'a> {
     train_ids: Vec<usize>,
 }
 
-impl<'a> Trainer<'a> {
+impl<'a> ReachabilityTrainer<'a> {
     /// A fresh model with its normaliser fit on the training trajectories of `dataset`.
     pub fn new(config: &ReachabilityConfig, dataset: &'a Dataset, device: &Device) -> Result<Self> {
         config.validate().map_err(ReachabilityError::Config)?;
@@ -60,8 +60,22 @@ impl<'a> Trainer<'a> {
         })
     }
 
-    /// Resumes the run saved in `dir` (see [`Trainer::save`]) on `dataset`.
-    pub fn resume(dir: &Path, dataset: &'a Dataset, device: &Device) -> Result<Self> {
+    /// The model.
+    pub fn model(&self) -> &ReachabilityModel {
+        &self.model
+    }
+}
+
+impl<'a> Trainer for ReachabilityTrainer<'a> {
+    type Data = &'a Dataset;
+    type Config = ReachabilityConfig;
+    type Error = ReachabilityError;
+
+    fn start(config: &ReachabilityConfig, dataset: &'a Dataset, device: &Device) -> Result<Self> {
+        Self::new(config, dataset, device)
+    }
+
+    fn resume(dir: &Path, dataset: &'a Dataset, device: &Device) -> Result<Self> {
         let saved = checkpoint::load(dir, KIND, device)?;
         let model = ReachabilityModel::from_checkpoint(&saved, dir, device)?;
         let mut trainer = Self::new(model.config(), dataset, device)?;
@@ -74,8 +88,22 @@ impl<'a> Trainer<'a> {
         Ok(trainer)
     }
 
-    /// One optimisation step; returns the batch's cross-entropy.
-    pub fn step(&mut self) -> Result<f32> {
+    fn config(&self) -> &ReachabilityConfig {
+        self.model.config()
+    }
+
+    fn budget(config: &ReachabilityConfig) -> u64 {
+        config.steps as u64
+    }
+
+    fn with_budget(config: &ReachabilityConfig, steps: u64) -> ReachabilityConfig {
+        ReachabilityConfig {
+            steps: steps as usize,
+            ..config.clone()
+        }
+    }
+
+    fn step(&mut self) -> Result<f32> {
         let config = self.model.config().clone();
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         rng.set_stream(self.optimizer.steps() + 1);
@@ -100,18 +128,11 @@ impl<'a> Trainer<'a> {
         Ok(loss.to_scalar::<f32>()?)
     }
 
-    /// Steps taken so far.
-    pub fn steps(&self) -> u64 {
+    fn steps(&self) -> u64 {
         self.optimizer.steps()
     }
 
-    /// The model.
-    pub fn model(&self) -> &ReachabilityModel {
-        &self.model
-    }
-
-    /// Saves weights, optimiser moments, normaliser and config into the folder `dir`.
-    pub fn save(&self, dir: &Path) -> Result<()> {
+    fn save(&self, dir: &Path) -> Result<()> {
         let mut tensors: Vec<(String, Tensor)> = self
             .model
             .params()

@@ -4,7 +4,10 @@
 
 use candle_core::{D, Device, Tensor};
 use subdiff_dataset::{Dataset, DatasetMeta, Trajectory};
-use subdiff_reachability::{ReachabilityConfig, ReachabilityModel, Trainer, evaluate, soft_min};
+use subdiff_nn::Trainer;
+use subdiff_reachability::{
+    ReachabilityConfig, ReachabilityModel, ReachabilityTrainer, evaluate, soft_min,
+};
 
 fn line_dataset() -> Dataset {
     line_dataset_of(40)
@@ -96,7 +99,7 @@ fn negatives_from_other_trajectories_teach_that_unrelated_states_are_far() {
         negative_fraction: 0.3,
         ..config(400)
     };
-    let mut trainer = Trainer::new(&labels, &dataset, &Device::Cpu).unwrap();
+    let mut trainer = ReachabilityTrainer::new(&labels, &dataset, &Device::Cpu).unwrap();
     for _ in 0..400 {
         trainer.step().unwrap();
     }
@@ -111,7 +114,7 @@ fn negatives_from_other_trajectories_teach_that_unrelated_states_are_far() {
 fn training_learns_the_travel_time_of_a_known_motion() {
     let dataset = line_dataset();
     let device = Device::Cpu;
-    let mut trainer = Trainer::new(&config(400), &dataset, &device).unwrap();
+    let mut trainer = ReachabilityTrainer::new(&config(400), &dataset, &device).unwrap();
     let before = evaluate(trainer.model(), &dataset, 1000, 3).unwrap();
     let first: f32 = (0..20).map(|_| trainer.step().unwrap()).sum::<f32>() / 20.0;
     for _ in 20..380 {
@@ -153,13 +156,13 @@ fn training_learns_the_travel_time_of_a_known_motion() {
 fn a_resumed_run_ends_with_the_same_weights_as_an_uninterrupted_one() {
     let dataset = line_dataset();
     let device = Device::Cpu;
-    let weights = |t: &Trainer| t.model().params().flat_values().unwrap();
-    let mut whole = Trainer::new(&config(30), &dataset, &device).unwrap();
+    let weights = |t: &ReachabilityTrainer| t.model().params().flat_values().unwrap();
+    let mut whole = ReachabilityTrainer::new(&config(30), &dataset, &device).unwrap();
     for _ in 0..30 {
         whole.step().unwrap();
     }
     let dir = tempfile::tempdir().unwrap();
-    let mut first = Trainer::new(&config(30), &dataset, &device).unwrap();
+    let mut first = ReachabilityTrainer::new(&config(30), &dataset, &device).unwrap();
     for _ in 0..12 {
         first.step().unwrap();
     }
@@ -173,7 +176,7 @@ fn a_resumed_run_ends_with_the_same_weights_as_an_uninterrupted_one() {
     );
     assert_eq!(loaded.params().flat_values().unwrap(), weights(&first));
     drop(first);
-    let mut resumed = Trainer::resume(dir.path(), &dataset, &device).unwrap();
+    let mut resumed = ReachabilityTrainer::resume(dir.path(), &dataset, &device).unwrap();
     assert_eq!(resumed.steps(), 12);
     for _ in 12..30 {
         resumed.step().unwrap();
@@ -189,20 +192,22 @@ fn bad_configs_and_checkpoints_are_refused_with_a_reason() {
         temperature: 0.0,
         ..config(10)
     };
-    let err = Trainer::new(&bad, &dataset, &device).err().unwrap();
+    let err = ReachabilityTrainer::new(&bad, &dataset, &device)
+        .err()
+        .unwrap();
     assert!(
         err.to_string().contains("temperature must be positive"),
         "{err}"
     );
     let dir = tempfile::tempdir().unwrap();
-    let trainer = Trainer::new(&config(10), &dataset, &device).unwrap();
+    let trainer = ReachabilityTrainer::new(&config(10), &dataset, &device).unwrap();
     trainer.save(dir.path()).unwrap();
     let path = dir.path().join("checkpoint.toml");
     let text = std::fs::read_to_string(&path)
         .unwrap()
         .replace("kind = \"reachability\"", "kind = \"diffuser\"");
     std::fs::write(&path, text).unwrap();
-    let err = Trainer::resume(dir.path(), &dataset, &device)
+    let err = ReachabilityTrainer::resume(dir.path(), &dataset, &device)
         .err()
         .unwrap();
     assert!(
@@ -217,7 +222,7 @@ fn a_dataset_smaller_than_the_holdout_period_holds_out_its_last_trajectory() {
     let device = Device::Cpu;
     // holdout_every = 5: 3 trajectories held out nothing before, and evaluation panicked.
     let small = line_dataset_of(3);
-    let mut trainer = Trainer::new(&config(4), &small, &device).unwrap();
+    let mut trainer = ReachabilityTrainer::new(&config(4), &small, &device).unwrap();
     for _ in 0..4 {
         assert!(trainer.step().unwrap().is_finite());
     }
@@ -225,7 +230,9 @@ fn a_dataset_smaller_than_the_holdout_period_holds_out_its_last_trajectory() {
     assert!(e.pairs > 0 && e.mae.is_finite(), "{e:?}");
 
     let single = line_dataset_of(1);
-    let err = Trainer::new(&config(4), &single, &device).err().unwrap();
+    let err = ReachabilityTrainer::new(&config(4), &single, &device)
+        .err()
+        .unwrap();
     assert!(err.to_string().contains("at least 2"), "{err}");
     let err = evaluate(trainer.model(), &single, 200, 1).err().unwrap();
     assert!(err.to_string().contains("at least 2"), "{err}");

@@ -9,6 +9,7 @@ use candle_core::Device;
 use crate::Proportional;
 
 use subdiff_mppi::{GoalSetConfig, MppiConfig, ReachRule, stacked_distance};
+use subdiff_nn::Trainer;
 use subdiff_planner::{
     ChainTracker, GeneratorConfig, GeneratorSource, Method, Models, MppiPlanner, PlannerConfig,
     StraightLine, SubgoalGenerator, SubgoalPlanner, SubgoalSource,

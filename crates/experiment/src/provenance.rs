@@ -3,9 +3,10 @@
 
 use std::path::Path;
 
-use anyhow::{Result, anyhow};
+use anyhow::{Context, Result, anyhow};
 use subdiff_dataset::Dataset;
 use subdiff_nn::checkpoint::{self, Origin};
+use subdiff_planner::{Method, Models};
 use subdiff_tasks::Task;
 
 /// The origin of what is made for `task` today: its name and its model's fingerprint.
@@ -29,10 +30,16 @@ pub fn check_models(dir: &Path, folders: &[&str], task: &dyn Task) -> Result<()>
         let path = dir.join(folder);
         if let Some(problem) = checkpoint::origin(&path)?.and_then(|o| o.mismatch(&expected)) {
             return Err(anyhow!(
-                "{}: a model {problem} (pass --models, or --run, with models of this task)",
+                "{}: a model {problem} (pass models of this task)",
                 path.display()
             ));
         }
     }
     Ok(())
+}
+
+/// The models `method` needs from `dir`, refused if made for another task or simulation.
+pub fn load_models(dir: &Path, method: Method, task: &dyn Task) -> Result<Models> {
+    check_models(dir, method.folders(), task)?;
+    Models::load(dir, method).with_context(|| format!("loading the models of {method}"))
 }

@@ -1,6 +1,6 @@
-//! Kept episodes: `eval` stores each finished episode with a key over everything that decides
+//! The episode store: each finished episode is kept with a key over everything that decides
 //! it, so that a rerun into the same folder reuses exactly the episodes that would come out the
-//! same and recomputes the others.
+//! same and recomputes the others (what `eval` and `table` rest on).
 //!
 //! The key is the SHA-256 of: the results format, the method and the version of its behaviour
 //! ([`Method::behaviour`]), the full planner config, the
@@ -22,8 +22,6 @@ use sha2::{Digest, Sha256};
 use subdiff_nn::KernelLevel;
 use subdiff_planner::{Method, PlannerConfig};
 use subdiff_tasks::{EpisodeRecord, Task, TestPair};
-
-use crate::{episode_plot, report};
 
 /// The results format: bump it when what an episode records, or how it runs, changes.
 pub const RESULTS_FORMAT: u32 = 1;
@@ -84,13 +82,21 @@ pub struct Slot {
     pub kept: Option<EpisodeRecord>,
 }
 
+/// A file written beside each kept episode, before it (so that an episode is kept only with
+/// it): its extension, and its writer given the path and the record.
+type Attachment = (
+    &'static str,
+    Box<dyn Fn(&Path, &EpisodeRecord) -> Result<()>>,
+);
+
 /// The kept episodes of an evaluation folder.
-pub struct Keeper {
+pub struct Store {
     dir: PathBuf,
     common: Common,
+    attachment: Option<Attachment>,
 }
 
-impl Keeper {
+impl Store {
     /// The episodes of `method` with `config` and the models in `models_dir`, on `task`,
     /// kept in `dir` (created if missing).
     pub fn new(
@@ -117,7 +123,26 @@ impl Keeper {
                 model: task.model().fingerprint(),
                 kernels: KernelLevel::detect(),
             },
+            attachment: None,
         })
+    }
+
+    /// The same store, with keys as if made on `level`: what a report of rows made on another
+    /// machine reads. Such a store keeps nothing ([`keep`](Self::keep) refuses).
+    pub fn at_level(mut self, level: KernelLevel) -> Self {
+        self.common.kernels = level;
+        self
+    }
+
+    /// The same store, writing `<stem>.<extension>` with `write` beside each episode it keeps
+    /// (a plot, say), before the episode itself.
+    pub fn with_attachment(
+        mut self,
+        extension: &'static str,
+        write: impl Fn(&Path, &EpisodeRecord) -> Result<()> + 'static,
+    ) -> Self {
+        self.attachment = Some((extension, Box::new(write)));
+        self
     }
 
     /// The key of the episode of `pair` at `seed` (added to the pair's own), `steps` long: all
@@ -156,16 +181,27 @@ impl Keeper {
         Slot { stem, key, kept }
     }
 
-    /// Keeps `record` in `slot` (atomically), with its plot beside it.
+    /// Keeps `record` in `slot` (atomically), after its attachment.
     pub fn keep(&self, slot: &Slot, record: &EpisodeRecord) -> Result<()> {
+        let here = KernelLevel::detect();
+        anyhow::ensure!(
+            self.common.kernels == here,
+            "{}: an episode made on {here} cannot be kept with the keys of {}",
+            self.dir.display(),
+            self.common.kernels
+        );
+        if let Some((extension, write)) = &self.attachment {
+            write(&self.path(&slot.stem, extension), record)?;
+        }
         let kept = Kept {
             key: slot.key.clone(),
             kernels: self.common.kernels,
             behaviour: self.common.behaviour,
             record,
         };
-        report::atomic_write(&self.path(&slot.stem, "json"), &serde_json::to_vec(&kept)?)?;
-        episode_plot::write(&self.path(&slot.stem, "svg"), record)
+        let path = self.path(&slot.stem, "json");
+        subdiff_files::write(&path, &serde_json::to_vec(&kept)?)
+            .with_context(|| format!("writing {}", path.display()))
     }
 
     /// The folder.

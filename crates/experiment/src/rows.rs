@@ -8,8 +8,7 @@ use anyhow::{Context, Result, bail};
 
 use subdiff_nn::KernelLevel;
 
-use super::entries::Entry;
-use crate::report::atomic_write;
+use crate::variant::Variant;
 
 /// The header of every row file.
 const HEADER: &str = "pair,min_distance_cm,final_distance_cm,success,diverged,kernels,key";
@@ -33,7 +32,7 @@ pub struct Row {
     pub diverged: bool,
     /// The SIMD level of the matrix products that made it (also in its key).
     pub kernels: KernelLevel,
-    /// The key of all that decides the episode ([`crate::kept`]): a row whose key is not
+    /// The key of all that decides the episode ([`crate::store`]): a row whose key is not
     /// today's is stale.
     pub key: String,
 }
@@ -46,7 +45,7 @@ pub struct Unit {
     /// The test set (`authored`, or the suffix of `assets/testsets/<task>-<set>.toml`).
     pub set: String,
     /// The table's row.
-    pub entry: &'static Entry,
+    pub variant: &'static Variant,
     /// The seed, added to each pair's own.
     pub seed: u64,
 }
@@ -56,7 +55,7 @@ impl Unit {
     pub fn path(&self, out: &Path) -> PathBuf {
         out.join(&self.task)
             .join(&self.set)
-            .join(self.entry.name)
+            .join(self.variant.name)
             .join(format!("seed{}.csv", self.seed))
     }
 
@@ -67,7 +66,7 @@ impl Unit {
             for set in folders(&out.join(&task))? {
                 for name in folders(&out.join(&task).join(&set))? {
                     let dir = out.join(&task).join(&set).join(&name);
-                    let entry = Entry::by_name(&name)
+                    let variant = Variant::by_name(&name)
                         .with_context(|| format!("{}: not a table row's folder", dir.display()))?;
                     let mut seeds = Vec::new();
                     for entry in read_dir(&dir)? {
@@ -88,7 +87,7 @@ impl Unit {
                     units.extend(seeds.into_iter().map(|seed| Unit {
                         task: task.clone(),
                         set: set.clone(),
-                        entry,
+                        variant,
                         seed,
                     }));
                 }
@@ -233,7 +232,8 @@ pub fn write(path: &Path, rows: &[Row]) -> Result<()> {
             row.key
         );
     }
-    atomic_write(path, text.as_bytes())
+    subdiff_files::write(path, text.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 #[cfg(test)]
@@ -246,7 +246,7 @@ mod tests {
         let unit = Unit {
             task: "rope".into(),
             set: "authored".into(),
-            entry: Entry::by_name("mppi").unwrap(),
+            variant: Variant::by_name("mppi").unwrap(),
             seed: 2,
         };
         let path = unit.path(dir.path());
