@@ -59,7 +59,7 @@ fn bad_training_configs_are_refused_by_name_and_never_panic() {
     run("diffusion training config", &valid, 41, diffusion);
     let reachability = |path: &Path| {
         parse(path, |c: &subdiff_reachability::ReachabilityConfig| {
-            c.validate()
+            c.validate().map_err(|e| e.to_string())
         })
     };
     run(

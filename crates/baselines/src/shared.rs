@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 use subdiff_dataset::Dataset;
-use subdiff_nn::Normalizer;
+use subdiff_nn::{NnError, Normalizer};
 
 use crate::error::{BaselineError, Result};
 
@@ -89,7 +89,7 @@ impl Normalizers {
     }
 
     /// The normalisers saved by [`Self::named_tensors`].
-    pub(crate) fn from_named(tensors: &BTreeMap<String, Tensor>) -> Result<Self, String> {
+    pub(crate) fn from_named(tensors: &BTreeMap<String, Tensor>) -> Result<Self, NnError> {
         let [keypoints, gripper, action] =
             Self::NAMES.map(|name| Normalizer::from_named_as(tensors, name));
         Ok(Self {

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use subdiff_dataset::Dataset;
 use subdiff_diffusion::check_batch_and_ema;
 use subdiff_nn::checkpoint::{self, Origin};
-use subdiff_nn::{AdamWConfig, Params, Trainer, Training};
+use subdiff_nn::{AdamWConfig, NnError, Params, Trainer, Training};
 
 use crate::error::{BaselineError, Result};
 use crate::shared::Normalizers;
@@ -152,10 +152,7 @@ impl<'a, M: Learned> BaselineTrainer<'a, M> {
             self.model.normalizers().clone(),
             Params::new(self.config.seed, &device),
         )?;
-        model
-            .params()
-            .load(self.training.ema().averages(), "")
-            .map_err(BaselineError::Config)?;
+        model.params().load(self.training.ema().averages(), "")?;
         Ok(model)
     }
 }
@@ -238,8 +235,8 @@ pub fn load<M: Learned>(dir: &Path, device: &Device) -> Result<M> {
     let normalizers = Normalizers::from_named(&saved.tensors).map_err(&mismatch)?;
     // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
     let params = Params::new(config.seed, device).with_limit(saved.scalars());
-    let model =
-        M::build(&config.model, normalizers, params).map_err(|e| mismatch(e.to_string()))?;
+    let model = M::build(&config.model, normalizers, params)
+        .map_err(|e| BaselineError::Config(format!("{}: {e}", dir.display())))?;
     model
         .params()
         .load(&saved.tensors, "ema.")
@@ -268,15 +265,11 @@ fn read_checkpoint<M: Learned>(
     device: &Device,
 ) -> Result<(checkpoint::Checkpoint, BaselineTrainConfig<M::Config>)> {
     let saved = checkpoint::load(dir, M::KIND, device)?;
-    let config = saved
-        .config
-        .clone()
-        .try_into()
-        .map_err(|e| BaselineError::Config(format!("{}: config: {e}", dir.display())))?;
+    let config = saved.config_as().map_err(mismatch(dir))?;
     Ok((saved, config))
 }
 
 /// `dir`'s error for a checkpoint that does not fit its model.
-fn mismatch(dir: &Path) -> impl Fn(String) -> BaselineError + '_ {
+fn mismatch(dir: &Path) -> impl Fn(NnError) -> BaselineError + '_ {
     move |problem| BaselineError::Config(format!("{}: {problem}", dir.display()))
 }

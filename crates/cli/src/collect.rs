@@ -10,7 +10,7 @@ use subdiff_tasks::{
     CollectPlan, RandomPolicyConfig, TestSet, closes_on_table, collect, coverage, task_by_name,
 };
 
-use crate::report;
+use crate::paths;
 use subdiff_experiment::runs;
 
 /// Options of `subdiff collect`.
@@ -66,7 +66,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
             task.name()
         )),
     });
-    report::prepare_output_file(&out, "dataset")?;
+    paths::prepare_output_file(&out, "dataset")?;
     let config = RandomPolicyConfig {
         horizon: args.steps,
         turn_fraction: args.turns,

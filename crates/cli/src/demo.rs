@@ -11,9 +11,9 @@ use subdiff_tasks::{TestSet, run_episode_with_progress, task_by_name};
 use subdiff_experiment::provenance::load_models;
 use subdiff_experiment::runs;
 use subdiff_experiment::variant::{chosen_config, shipped_models};
+use subdiff_report::{episode_plot, page, results};
 
 use crate::eval::steps_bar;
-use crate::{episode_plot, report, report_page};
 
 /// Options of `subdiff demo`.
 #[derive(clap::Args)]
@@ -105,7 +105,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         record.planning_time.as_secs_f64() * 1e3 / steps.max(1) as f64,
         record.min_distance_cm()
     );
-    report::write(
+    results::write(
         &out,
         task.name(),
         args.method.name(),
@@ -116,7 +116,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     episode_plot::write(&out.join("episode.svg"), &record)?;
     let page = out.join("report.html");
     let scene = task.obstacles(pair)?;
-    report_page::write(&page, task, args.method.name(), &[0], &[record], &[&scene])
+    page::write(&page, task, args.method.name(), &[0], &[record], &[&scene])
         .with_context(|| format!("writing {}", page.display()))?;
     say!(
         "wrote {}/{{results.json,distances.csv,plot.svg,episode.svg,report.html}}",

@@ -9,10 +9,11 @@ use subdiff_experiment::table::read_pairs;
 use subdiff_experiment::variant::{chosen_config, shipped_models};
 use subdiff_experiment::{Episodes, Store, runs};
 use subdiff_planner::Method;
+use subdiff_report::{episode_plot, page, results};
 use subdiff_sdf::Scene;
 use subdiff_tasks::task_by_name;
 
-use crate::{episode_plot, episodes, report, report_page};
+use crate::episodes;
 
 /// Options of `subdiff eval`.
 #[derive(clap::Args)]
@@ -145,14 +146,14 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     }
     bar.finish_and_clear();
     let name = episodes.planner_name().to_string();
-    let (mean, std) = report::write(&out, task.name(), &name, &args.seeds, &records, &measures)
+    let (mean, std) = results::write(&out, task.name(), &name, &args.seeds, &records, &measures)
         .with_context(|| format!("writing {}", out.display()))?;
     let scenes: Vec<&Scene> = records
         .iter()
         .map(|record| &obstacles[record.name.as_str()])
         .collect();
     let page = out.join("report.html");
-    report_page::write(&page, task.as_ref(), &name, &args.seeds, &records, &scenes)
+    page::write(&page, task.as_ref(), &name, &args.seeds, &records, &scenes)
         .with_context(|| format!("writing {}", page.display()))?;
     say!(
         "{name} on {}: {mean:.2} ± {std:.2} cm over {} pairs × {} seeds (minimum distance to the goal, as in Table 1)",
@@ -172,7 +173,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     if diverged > 0 {
         say!("the simulation diverged in {diverged} episodes (each ended there, a failure)");
     }
-    if let Some(summary) = report::ObstacleSummary::of(&measures) {
+    if let Some(summary) = results::ObstacleSummary::of(&measures) {
         say!("{summary}");
     }
     say!(

@@ -13,7 +13,6 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 use subdiff_planner::Method;
 
-use crate::report;
 use crate::train::default_run;
 
 /// Options of `subdiff export`.
@@ -117,7 +116,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         Method::SubgoalDiffuser => args.out.join("provenance.toml"),
         _ => args.out.join(folders[0]).join("provenance.toml"),
     };
-    report::atomic_write(&path, toml::to_string(&provenance)?.as_bytes())?;
+    subdiff_report::write_file(&path, toml::to_string(&provenance)?.as_bytes())?;
     let steps: Vec<String> = folders
         .iter()
         .map(|f| format!("{f} at step {}", step(f).ok().flatten().unwrap_or(0)))

@@ -6,16 +6,12 @@ mod output;
 
 mod account;
 mod collect;
-mod curve;
 mod demo;
-mod episode_plot;
 mod episodes;
 mod eval;
 mod export;
-mod fonts;
 mod migrate;
-mod report;
-mod report_page;
+mod paths;
 mod sample;
 mod shard;
 mod table;

@@ -21,7 +21,7 @@ use subdiff_reachability::{ReachabilityModel, split};
 use subdiff_tasks::task_by_name;
 
 use crate::collect::default_dataset;
-use crate::report;
+use crate::paths;
 use crate::train::default_run;
 use subdiff_experiment::provenance;
 
@@ -85,7 +85,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
     let run = args.run.clone().unwrap_or_else(|| default_run(task.name()));
     // The output's folder is checked before the sampling, not after it.
     let out = args.out.clone().unwrap_or_else(|| run.join("quality.json"));
-    report::prepare_output_file(&out, "report")?;
+    paths::prepare_output_file(&out, "report")?;
     let device = Device::Cpu;
     provenance::check_models(&run, &["diffuser", "reachability"], task.as_ref())?;
     let mut model = SubgoalDiffuser::load(&run.join("diffuser"), &device)?;
@@ -218,7 +218,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         diffuser: diffuser_row,
         straight_line: straight_row,
     };
-    report::atomic_write(&out, &serde_json::to_vec_pretty(&quality)?)?;
+    subdiff_report::write_file(&out, &serde_json::to_vec_pretty(&quality)?)?;
     say!("table in {}", out.display());
     Ok(())
 }

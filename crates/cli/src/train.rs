@@ -18,10 +18,10 @@ use subdiff_experiment::{provenance, runs};
 use subdiff_nn::Trainer;
 use subdiff_planner::Method;
 use subdiff_reachability::{ReachabilityTrainer, evaluate, split};
+use subdiff_report::curve;
 use subdiff_tasks::task_by_name;
 
 use crate::collect::default_dataset;
-use crate::curve;
 
 /// Options of `subdiff train`.
 #[derive(clap::Args)]

@@ -10,11 +10,9 @@
 //! `coarse_to_fine` off, the per-position conditioning is zero: the paper's "w/o
 //! coarse-to-fine" ablation.
 
-use std::path::Path;
-
-use candle_core::{DType, Device, Tensor};
+use candle_core::{DType, Tensor};
 use serde::{Deserialize, Serialize};
-use subdiff_nn::{Normalizer, Params, checkpoint, mish};
+use subdiff_nn::{Normalizer, Params, mish};
 use subdiff_sdf::Scene;
 
 use crate::error::{DiffusionError, Result};
@@ -22,7 +20,6 @@ use crate::interpolation::{even_positions, interpolation_matrix};
 use crate::process::{Conditioned, Denoiser, Held, Prediction, Sampler, prefix_mask, sample};
 use crate::scene::{SceneConfig, SceneContext, SceneEncoders, SceneVolume};
 use crate::schedule::{NoiseSchedule, ScheduleConfig};
-use crate::train::{KIND, TrainConfig};
 use crate::unet::{TemporalUnet, UnetConfig};
 
 /// The diffuser's configuration; the paper's hierarchy by default.
@@ -122,7 +119,7 @@ impl DiffuserConfig {
                 self.hierarchy
             ));
         }
-        self.schedule.validate().map_err(DiffusionError::Config)?;
+        self.schedule.validate()?;
         if !(self.condition_noise.is_finite() && self.condition_noise >= 0.0) {
             return fail(format!(
                 "condition_noise must be non-negative, got {}",
@@ -203,25 +200,6 @@ impl SubgoalDiffuser {
     /// The state normaliser.
     pub fn normalizer(&self) -> &Normalizer {
         &self.normalizer
-    }
-
-    /// The model saved in the training checkpoint folder `dir` (by `DiffusionTrainer::save`),
-    /// with its EMA weights: the ones to sample from.
-    pub fn load(dir: &Path, device: &Device) -> Result<Self> {
-        let saved = checkpoint::load(dir, KIND, device)?;
-        let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
-        let config = saved_config(&saved).map_err(mismatch)?;
-        let normalizer = Normalizer::from_named(&saved.tensors).map_err(mismatch)?;
-        // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
-        let params = Params::new(config.seed, device).with_limit(saved.scalars());
-        let model =
-            Self::new(&config.model, normalizer, params).map_err(|e| mismatch(e.to_string()))?;
-        model
-            .unet
-            .params()
-            .load(&saved.tensors, "ema.")
-            .map_err(mismatch)?;
-        Ok(model)
     }
 
     /// The same model sampling with x̂₀ clamped to ±`clip` (normalised units) instead of the
@@ -478,23 +456,4 @@ pub struct LevelQuery<'a> {
     pub history: &'a [Vec<f32>],
     /// The scene, required when the model is conditioned on it (ignored otherwise).
     pub scene: Option<&'a SceneContext>,
-}
-
-/// The training config a checkpoint holds, brought up to date: checkpoints written before the
-/// scene encoders carry `model.scene_dim = 0` (a size no run could train other than 0), which
-/// is dropped.
-pub(crate) fn saved_config(
-    saved: &checkpoint::Checkpoint,
-) -> std::result::Result<TrainConfig, String> {
-    let mut config = saved.config.clone();
-    if let Some(toml::Value::Table(model)) = config.get_mut("model")
-        && let Some(legacy) = model.remove("scene_dim")
-        && legacy.as_integer() != Some(0)
-    {
-        return Err(format!(
-            "config: model.scene_dim = {legacy} (an external scene feature, no longer taken: \
-             the model's own encoders are [model.scene])"
-        ));
-    }
-    config.try_into().map_err(|e| format!("config: {e}"))
 }

@@ -5,6 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::DiffusionError;
+
 /// Parameters of the schedule; the defaults are the paper's DDPM setting.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -33,25 +35,25 @@ impl ScheduleConfig {
 
     /// Checks the fields: 1 ≤ K ≤ [`MAX_STEPS`](Self::MAX_STEPS), a finite s ≥ 0, β_max in
     /// (0, 1).
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), DiffusionError> {
         if self.steps == 0 || self.steps > Self::MAX_STEPS {
-            return Err(format!(
+            return Err(DiffusionError::Config(format!(
                 "schedule: steps (K) must be in 1..={}, got {}",
                 Self::MAX_STEPS,
                 self.steps
-            ));
+            )));
         }
         if !(self.offset.is_finite() && self.offset >= 0.0) {
-            return Err(format!(
+            return Err(DiffusionError::Config(format!(
                 "schedule: offset must be non-negative, got {}",
                 self.offset
-            ));
+            )));
         }
         if !(self.max_beta > 0.0 && self.max_beta < 1.0) {
-            return Err(format!(
+            return Err(DiffusionError::Config(format!(
                 "schedule: max_beta must be in (0, 1), got {}",
                 self.max_beta
-            ));
+            )));
         }
         Ok(())
     }

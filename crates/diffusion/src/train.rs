@@ -1,6 +1,6 @@
 //! Training the diffuser: AdamW, an EMA of the weights (paired with them by name), and
 //! checkpoints from which a run resumes exactly (step s draws its batch from the stream
-//! (seed, s)).
+//! (seed, s)); the trained model loaded from one ([`SubgoalDiffuser::load`]) or exported.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -11,12 +11,12 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use subdiff_dataset::Dataset;
 use subdiff_nn::checkpoint::{self, Origin};
-use subdiff_nn::{AdamWConfig, Normalizer, Params, Trainer, Training};
+use subdiff_nn::{AdamWConfig, NnError, Normalizer, Params, Trainer, Training};
 
 use crate::data::{LevelBatch, level_batch};
 use crate::error::{DiffusionError, Result};
 use crate::interpolation::even_positions;
-use crate::model::{DiffuserConfig, Normalization, SubgoalDiffuser, saved_config};
+use crate::model::{DiffuserConfig, Normalization, SubgoalDiffuser};
 use crate::process::{Held, LossWeighting, denoising_loss, prefix_mask};
 use crate::scene::SceneVolume;
 
@@ -241,8 +241,7 @@ impl<'a> DiffusionTrainer<'a> {
         model
             .unet()
             .params()
-            .load(self.training.ema().averages(), "")
-            .map_err(DiffusionError::Config)?;
+            .load(self.training.ema().averages(), "")?;
         Ok(model)
     }
 
@@ -263,7 +262,7 @@ impl<'a> Trainer for DiffusionTrainer<'a> {
 
     fn resume(dir: &Path, (dataset, ids): Self::Data, device: &Device) -> Result<Self> {
         let saved = checkpoint::load(dir, KIND, device)?;
-        let mismatch = |p: String| DiffusionError::Config(format!("{}: {p}", dir.display()));
+        let mismatch = |p: NnError| DiffusionError::Config(format!("{}: {p}", dir.display()));
         let config = saved_config(&saved).map_err(mismatch)?;
         // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
         let params = Params::new(config.seed, device).with_limit(saved.scalars());
@@ -386,4 +385,44 @@ pub fn export(from: &Path, to: &Path) -> Result<()> {
     checkpoint::export(from, to, KIND, keep)?;
     // Refuse to leave an export that does not load.
     SubgoalDiffuser::load(to, &Device::Cpu).map(|_| ())
+}
+
+impl SubgoalDiffuser {
+    /// The model saved in the training checkpoint folder `dir` (by `DiffusionTrainer::save`),
+    /// with its EMA weights: the ones to sample from.
+    pub fn load(dir: &Path, device: &Device) -> Result<Self> {
+        let saved = checkpoint::load(dir, KIND, device)?;
+        let mismatch =
+            |p: &dyn std::fmt::Display| DiffusionError::Config(format!("{}: {p}", dir.display()));
+        let config = saved_config(&saved).map_err(|e| mismatch(&e))?;
+        let normalizer = Normalizer::from_named(&saved.tensors).map_err(|e| mismatch(&e))?;
+        // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
+        let params = Params::new(config.seed, device).with_limit(saved.scalars());
+        let model = Self::new(&config.model, normalizer, params).map_err(|e| mismatch(&e))?;
+        model
+            .unet()
+            .params()
+            .load(&saved.tensors, "ema.")
+            .map_err(|e| mismatch(&e))?;
+        Ok(model)
+    }
+}
+
+/// The training config a checkpoint holds, brought up to date: checkpoints written before the
+/// scene encoders carry `model.scene_dim = 0` (a size no run could train other than 0), which
+/// is dropped.
+fn saved_config(saved: &checkpoint::Checkpoint) -> Result<TrainConfig, NnError> {
+    let mut config = saved.config.clone();
+    if let Some(toml::Value::Table(model)) = config.get_mut("model")
+        && let Some(legacy) = model.remove("scene_dim")
+        && legacy.as_integer() != Some(0)
+    {
+        return Err(NnError::SavedConfig(format!(
+            "model.scene_dim = {legacy} (an external scene feature, no longer taken: the \
+             model's own encoders are [model.scene])"
+        )));
+    }
+    config
+        .try_into()
+        .map_err(|e: toml::de::Error| NnError::SavedConfig(e.to_string()))
 }

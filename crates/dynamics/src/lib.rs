@@ -37,6 +37,7 @@ mod rollout;
 mod scene;
 mod simulator;
 mod state;
+mod step;
 
 pub use control::ControlConfig;
 pub use error::{Divergence, DivergenceCause, DynamicsError, Result};

@@ -8,7 +8,7 @@
 use std::path::Path;
 use std::sync::{Arc, Once};
 
-use mujoco_rs::prelude::{MjModel, MjModelError, MjtObjBase};
+use mujoco_rs::prelude::{MjData, MjModel, MjModelError, MjtObjBase};
 use sha2::{Digest, Sha256};
 
 use crate::control::ControlConfig;
@@ -18,6 +18,9 @@ use crate::error::{DynamicsError, Result};
 pub const GRIPPER_BODY: &str = "gripper";
 /// The prefix of the keypoint sites: `k0`, `k1`, …
 pub const KEYPOINT_PREFIX: &str = "k";
+
+/// Physics data of a model, as the simulator and the rollout workers hold it.
+pub(crate) type Data = MjData<Arc<MjModel>>;
 
 /// A compiled MuJoCo model plus the indices of its gripper and keypoints. Cheap to clone.
 #[derive(Clone)]

@@ -1,7 +1,6 @@
 //! `Observation`: what planners and networks see of the physics.
 
-use crate::control::Data;
-use crate::model::Model;
+use crate::model::{Data, Model};
 
 /// The object keypoints o (`[K,3]`) and the gripper position r (`[3]`), in metres, world frame.
 #[derive(Debug, Clone, PartialEq)]

@@ -14,11 +14,11 @@ use std::sync::Mutex;
 use mujoco_rs::prelude::MjData;
 use rayon::prelude::*;
 
-use crate::control::{self, Data};
 use crate::error::{Divergence, DynamicsError, Result};
-use crate::model::Model;
+use crate::model::{Data, Model};
 use crate::observation;
 use crate::state::PhysicsState;
+use crate::step;
 
 /// Preallocated outputs of [`RolloutPool::rollout`] for N rollouts of H control steps.
 #[derive(Debug, Clone)]
@@ -174,7 +174,7 @@ impl RolloutPool {
     ) -> Option<Divergence> {
         let kp_len = self.model.num_keypoints() * 3;
         for (step, u) in controls.chunks_exact(3).enumerate() {
-            if let Err(cause) = control::advance(&self.model, data, [u[0], u[1], u[2]]) {
+            if let Err(cause) = step::advance(&self.model, data, [u[0], u[1], u[2]]) {
                 keypoints[step * kp_len..].fill(f64::NAN);
                 gripper[step * 3..].fill(f64::NAN);
                 return Some(Divergence { step, cause });

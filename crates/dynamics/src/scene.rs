@@ -11,9 +11,8 @@ use mujoco_rs::prelude::{MjData, MjtGeomBase};
 use mujoco_rs::wrappers::fun::utility::mju_mat_2_quat;
 use subdiff_sdf::{Pose, Scene, Shape};
 
-use crate::control::Data;
 use crate::error::{DynamicsError, Result};
-use crate::model::Model;
+use crate::model::{Data, Model};
 use crate::simulator::Simulator;
 
 impl Model {

@@ -3,11 +3,11 @@
 use mujoco_rs::prelude::{MjData, MjtJoint, MjtObjBase};
 use subdiff_sdf::Pose;
 
-use crate::control::{self, Data};
 use crate::error::{Divergence, DynamicsError, Result};
-use crate::model::Model;
+use crate::model::{Data, Model};
 use crate::observation::{self, Observation};
 use crate::state::PhysicsState;
+use crate::step;
 
 /// One simulation of a [`Model`].
 pub struct Simulator {
@@ -60,7 +60,7 @@ impl Simulator {
         let step = self.steps;
         self.steps += 1;
         let diverged = |cause| DynamicsError::Diverged(Divergence { step, cause });
-        control::advance(&self.model, &mut self.data, u).map_err(diverged)
+        step::advance(&self.model, &mut self.data, u).map_err(diverged)
     }
 
     /// Places the mocap body `body` (not the gripper: an obstacle, say) at `position` with

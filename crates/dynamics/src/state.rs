@@ -8,9 +8,8 @@
 
 use mujoco_rs::prelude::MjtState;
 
-use crate::control::Data;
 use crate::error::{DynamicsError, Result};
-use crate::model::Model;
+use crate::model::{Data, Model};
 
 /// The state components a snapshot holds (`mjSTATE_INTEGRATION`).
 pub const STATE_SPEC: u32 = MjtState::mjSTATE_INTEGRATION as u32;

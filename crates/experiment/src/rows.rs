@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 
+use subdiff_files::{Lock, is_temporary};
 use subdiff_nn::KernelLevel;
 
 use crate::variant::Variant;
@@ -59,6 +60,21 @@ impl Unit {
             .join(format!("seed{}.csv", self.seed))
     }
 
+    /// Its lock (`seed<s>.lock` beside its row file): one process runs a unit at a time. With
+    /// `wait`, waits for another holder; without, `None` if there is one.
+    pub fn lock(&self, out: &Path, wait: bool) -> Result<Option<Lock>> {
+        let path = self.path(out).with_extension("lock");
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        let lock = if wait {
+            Lock::take(&path).map(Some)
+        } else {
+            Lock::try_take(&path)
+        };
+        lock.with_context(|| format!("locking {}", path.display()))
+    }
+
     /// Every unit whose row file is under `out`, in path order.
     pub fn all(out: &Path) -> Result<Vec<Unit>> {
         let mut units = Vec::new();
@@ -77,7 +93,7 @@ impl Unit {
                             .and_then(|s| s.parse::<u64>().ok());
                         match seed {
                             Some(seed) => seeds.push(seed),
-                            None if name.ends_with(".partial") => {}
+                            None if name.ends_with(".lock") || is_temporary(&name) => {}
                             None => {
                                 bail!("{}: not a row file (seed<s>.csv)", dir.join(name).display())
                             }

@@ -7,7 +7,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
+use subdiff_files::Lock;
 use subdiff_nn::KernelLevel;
 use subdiff_tasks::{EpisodeRecord, Task, TestSet, task_by_name};
 
@@ -255,22 +256,50 @@ pub fn run(
     }
     progress.start(todo as u64);
     let mut position = 0;
-    for (g, episodes) in groups.iter().zip(&mut runners) {
+    // A unit that another process runs (on the same folder) waits until the free ones are done.
+    let mut waiting = Vec::new();
+    for (i, g) in groups.iter().enumerate() {
         for &seed in &g.seeds {
-            run_unit(
-                setting,
-                &g.unit(seed),
-                &g.pairs,
-                episodes,
-                progress,
-                &mut position,
-            )?;
+            let unit = g.unit(seed);
+            match unit.lock(&setting.out, false)? {
+                Some(_lock) => {
+                    let episodes = &mut runners[i];
+                    run_unit(setting, &unit, &g.pairs, episodes, progress, &mut position)?
+                }
+                None => waiting.push((i, unit)),
+            }
         }
+    }
+    for (i, unit) in waiting {
+        let what = format!(
+            "waiting for another process on {}",
+            unit.path(&setting.out).display()
+        );
+        progress.advance(position, &what);
+        let _lock = unit.lock(&setting.out, true)?;
+        let episodes = &mut runners[i];
+        run_unit(
+            setting,
+            &unit,
+            &groups[i].pairs,
+            episodes,
+            progress,
+            &mut position,
+        )?;
     }
     Ok(())
 }
 
-/// Runs one unit's pairs, keeping rows of other pairs and rewriting its file after each.
+/// Holds the report of the rows' folder `out` (`report.lock` there) while one process reads
+/// its rows and writes `table.md`, so that the last to write has read every row.
+pub fn report_lock(out: &Path) -> Result<Lock> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let path = out.join("report.lock");
+    Lock::take(&path).with_context(|| format!("locking {}", path.display()))
+}
+
+/// Runs one unit's pairs (its lock held), keeping rows of other pairs and rewriting its file
+/// after each.
 fn run_unit(
     setting: &Setting,
     unit: &Unit,

@@ -69,7 +69,7 @@ pub fn read_config(path: &Path) -> Result<TrainConfig> {
     config
         .reachability
         .validate()
-        .map_err(|p| anyhow::anyhow!("{}: reachability: {p}", path.display()))?;
+        .with_context(|| path.display().to_string())?;
     Ok(config)
 }
 
@@ -144,7 +144,8 @@ pub trait Progress {
     fn start(&mut self, name: &str, from: u64, total: u64);
     /// A step is done: the steps so far and the batch's loss.
     fn step(&mut self, steps: u64, loss: f32);
-    /// The run was checkpointed in `dir` with the losses so far, in step order.
+    /// The run was checkpointed in `dir` (or resumed from its checkpoint) with the losses so
+    /// far, in step order.
     fn checkpoint(&mut self, dir: &Path, losses: &[(u64, f32)]) -> Result<()>;
 }
 
@@ -161,7 +162,8 @@ pub struct Trained {
 /// with, [`Trainer::budget`]; a resumed run may have had a smaller one): each step's loss appended to
 /// `<dir>/losses.csv`, the run checkpointed every `checkpoint_every` steps and at the end
 /// (the losses first, so that a stop between the two leaves losses the checkpoint's step
-/// cuts back). A loss that is not finite stops it with an error naming `name` and the step.
+/// cuts back), `progress` told of each checkpoint, and of the one resumed from. A loss that
+/// is not finite stops it with an error naming `name` and the step.
 pub fn train<T: Trainer>(
     name: &str,
     trainer: &mut T,
@@ -185,6 +187,10 @@ where
     let start = trainer.steps();
     losses.retain(|&(step, _)| step <= start);
     progress.start(name, start, total);
+    if start > 0 {
+        // A stop between a checkpoint and its report (the loss curve) left the report behind.
+        progress.checkpoint(dir, &losses)?;
+    }
     let began = Instant::now();
     while trainer.steps() < total {
         let loss = trainer

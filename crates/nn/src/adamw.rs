@@ -170,29 +170,19 @@ impl AdamW {
     }
 
     /// Restores moments saved by [`AdamW::state`] and the step count.
-    pub fn restore(
-        &mut self,
-        step: u64,
-        tensors: &BTreeMap<String, Tensor>,
-    ) -> std::result::Result<(), String> {
+    pub fn restore(&mut self, step: u64, tensors: &BTreeMap<String, Tensor>) -> Result<()> {
         for (name, moments) in self.moments.iter_mut() {
             for (suffix, slot) in [("m", &mut moments.m), ("v", &mut moments.v)] {
                 let key = format!("{name}.{suffix}");
-                let saved = tensors
-                    .get(&key)
-                    .ok_or_else(|| format!("missing optimiser state `{key}`"))?;
-                if saved.dims() != moments.shape.as_slice() {
-                    return Err(format!(
-                        "optimiser state `{key}` has shape {:?}, expected {:?}",
-                        saved.dims(),
-                        moments.shape
-                    ));
+                let saved = tensors.get(&key).ok_or_else(|| NnError::missing(&key))?;
+                if let Some(err) = NnError::shape(&key, saved.dims(), &moments.shape) {
+                    return Err(err);
                 }
                 *slot = saved
                     .flatten_all()
                     .and_then(|t| t.to_dtype(candle_core::DType::F32))
                     .and_then(|t| t.to_vec1())
-                    .map_err(|e| format!("optimiser state `{key}`: {e}"))?;
+                    .map_err(|e| NnError::malformed(&key, e))?;
             }
         }
         self.step = step;

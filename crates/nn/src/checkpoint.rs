@@ -1,7 +1,12 @@
 //! Checkpoints: a folder with `tensors.safetensors` (weights, optimiser moments, normaliser:
 //! f32, by name) and `checkpoint.toml` (format version, model kind, training step, the model's
-//! own config as a `[config]` table and, when known, its [`Origin`] as an `[origin]` table). Each file is written to a temporary name and
-//! renamed into place, the tensors first, so that a folder whose TOML exists is complete.
+//! own config as a `[config]` table and, when known, its [`Origin`] as an `[origin]` table).
+//!
+//! A save replaces the folder's checkpoint whole or not at all, whenever it is stopped: the
+//! tensors go to `tensors.next.safetensors` (which records their step), then `checkpoint.toml`
+//! is replaced (the commit), then the tensors are moved into place. A load takes the tensors
+//! that hold the TOML's step: the committed file, or the next one of a save stopped after its
+//! commit. Each file is written through a temporary name ([`subdiff_files::write`]).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -11,6 +16,13 @@ use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use sha2::{Digest, Sha256};
 
 use crate::error::{NnError, Result};
+
+/// The tensors' file, and the one a save writes before it commits.
+const TENSORS: &str = "tensors.safetensors";
+const NEXT: &str = "tensors.next.safetensors";
+
+/// The key of the step in the tensors' metadata.
+const STEP: &str = "step";
 
 /// The format version this build writes and reads.
 pub const CHECKPOINT_VERSION: i64 = 1;
@@ -90,11 +102,11 @@ impl Checkpoint {
     }
 
     /// The config parsed as the model's config type; the problem, if it does not parse.
-    pub fn config_as<T: serde::de::DeserializeOwned>(&self) -> Result<T, String> {
+    pub fn config_as<T: serde::de::DeserializeOwned>(&self) -> Result<T> {
         self.config
             .clone()
             .try_into()
-            .map_err(|e| format!("config: {e}"))
+            .map_err(|e: toml::de::Error| NnError::SavedConfig(e.to_string()))
     }
 }
 
@@ -141,8 +153,10 @@ pub fn save(
         })
         .collect::<Result<Vec<_>, _>>()
         .map_err(|err| problem(dir, format!("cannot lay out tensors: {err}")))?;
-    let bytes = safetensors::serialize(views, None).map_err(|err| problem(dir, err.to_string()))?;
-    write(&dir.join("tensors.safetensors"), &bytes)?;
+    let metadata = std::collections::HashMap::from([(STEP.to_string(), step.to_string())]);
+    let bytes = safetensors::serialize(views, Some(metadata))
+        .map_err(|err| problem(dir, err.to_string()))?;
+    write(&dir.join(NEXT), &bytes)?;
     let mut header = toml::Table::new();
     header.insert("format_version".into(), CHECKPOINT_VERSION.into());
     header.insert("kind".into(), kind.into());
@@ -151,7 +165,55 @@ pub fn save(
     if let Some(origin) = origin {
         header.insert("origin".into(), origin_table(origin));
     }
-    write_header(dir, &header)
+    write_header(dir, &header)?;
+    let committed = dir.join(TENSORS);
+    subdiff_files::rename(&dir.join(NEXT), &committed).map_err(io(&committed))
+}
+
+/// The step recorded in a tensors file's metadata (none in files saved before it was).
+fn recorded_step(path: &Path, bytes: &[u8]) -> Result<Option<u64>> {
+    let (_, metadata) = SafeTensors::read_metadata(bytes)
+        .map_err(|err| problem(path, format!("not a safetensors file: {err}")))?;
+    let Some(step) = metadata.metadata().as_ref().and_then(|m| m.get(STEP)) else {
+        return Ok(None);
+    };
+    step.parse()
+        .map(Some)
+        .map_err(|_| problem(path, format!("metadata step `{step}` is not a step")))
+}
+
+/// The path and bytes of the tensors of the checkpoint in `dir` whose header is at `step`: the
+/// committed file, or the next one if a save was stopped between its commit and its move.
+fn read_tensors(dir: &Path, step: u64) -> Result<(PathBuf, Vec<u8>)> {
+    let committed = dir.join(TENSORS);
+    let bytes = std::fs::read(&committed).map_err(io(&committed))?;
+    let recorded = recorded_step(&committed, &bytes)?;
+    if recorded.is_none_or(|s| s == step) {
+        return Ok((committed, bytes));
+    }
+    let next = dir.join(NEXT);
+    if let Ok(next_bytes) = std::fs::read(&next)
+        && recorded_step(&next, &next_bytes).ok().flatten() == Some(step)
+    {
+        return Ok((next, next_bytes));
+    }
+    Err(problem(
+        &committed,
+        format!(
+            "holds the tensors of step {}, checkpoint.toml those of step {step}, and no {NEXT} \
+             holds them: the folder was changed by hand, or by a save this build does not know",
+            recorded.unwrap_or_default()
+        ),
+    ))
+}
+
+/// The header's step, a non-negative integer.
+fn header_step(path: &Path, header: &toml::Table) -> Result<u64> {
+    let step = header
+        .get("step")
+        .and_then(toml::Value::as_integer)
+        .filter(|s| *s >= 0);
+    Ok(step.ok_or_else(|| problem(path, "no valid `step`".into()))? as u64)
 }
 
 fn origin_table(origin: &Origin) -> toml::Value {
@@ -220,13 +282,14 @@ pub fn set_origin(dir: &Path, origin: &Origin) -> Result<()> {
     write_header(dir, &header)
 }
 
-/// A SHA-256 fingerprint (hex) of the checkpoint in `dir`: of its two files' bytes, so any
-/// change to the weights or the config changes it.
+/// A SHA-256 fingerprint (hex) of the checkpoint in `dir`: of its header's and its tensors'
+/// bytes, so any change to the weights or the config changes it.
 pub fn content_hash(dir: &Path) -> Result<String> {
+    let (toml_path, header) = read_header(dir)?;
+    let toml_bytes = std::fs::read(&toml_path).map_err(io(&toml_path))?;
+    let (_, tensor_bytes) = read_tensors(dir, header_step(&toml_path, &header)?)?;
     let mut hash = Sha256::new();
-    for name in ["checkpoint.toml", "tensors.safetensors"] {
-        let path = dir.join(name);
-        let bytes = std::fs::read(&path).map_err(io(&path))?;
+    for bytes in [toml_bytes, tensor_bytes] {
         hash.update((bytes.len() as u64).to_le_bytes());
         hash.update(&bytes);
     }
@@ -246,17 +309,12 @@ pub fn load(dir: &Path, kind: &str, device: &Device) -> Result<Checkpoint> {
             format!("a `{found}` checkpoint, not `{kind}`"),
         ));
     }
-    let step = header
-        .get("step")
-        .and_then(toml::Value::as_integer)
-        .filter(|s| *s >= 0);
-    let step = step.ok_or_else(|| problem(&toml_path, "no valid `step`".into()))? as u64;
+    let step = header_step(&toml_path, &header)?;
     let origin = parse_origin(&toml_path, &header)?;
     let Some(toml::Value::Table(config)) = header.remove("config") else {
         return Err(problem(&toml_path, "no `[config]` table".into()));
     };
-    let tensor_path = dir.join("tensors.safetensors");
-    let bytes = std::fs::read(&tensor_path).map_err(io(&tensor_path))?;
+    let (tensor_path, bytes) = read_tensors(dir, step)?;
     let file = SafeTensors::deserialize(&bytes)
         .map_err(|err| problem(&tensor_path, format!("not a safetensors file: {err}")))?;
     let mut tensors = BTreeMap::new();

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use candle_core::Tensor;
 
-use crate::error::Result;
+use crate::error::{NnError, Result};
 use crate::params::Params;
 
 /// The averages, one per parameter.
@@ -53,16 +53,13 @@ impl Ema {
 
     /// Takes the averages from a checkpoint's `tensors`; the problem names the first one
     /// missing or of another shape.
-    pub fn restore(
-        &mut self,
-        tensors: &BTreeMap<String, Tensor>,
-    ) -> std::result::Result<(), String> {
+    pub fn restore(&mut self, tensors: &BTreeMap<String, Tensor>) -> Result<()> {
         for (name, average) in self.averages.iter_mut() {
             let key = format!("ema.{name}");
-            let saved = tensors
-                .get(&key)
-                .filter(|t| t.dims() == average.dims())
-                .ok_or_else(|| format!("missing `{key}`, or of another shape"))?;
+            let saved = tensors.get(&key).ok_or_else(|| NnError::missing(&key))?;
+            if let Some(err) = NnError::shape(&key, saved.dims(), average.dims()) {
+                return Err(err);
+            }
             *average = saved.clone();
         }
         Ok(())

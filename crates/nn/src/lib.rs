@@ -67,7 +67,7 @@ pub use adamw::{AdamW, AdamWConfig};
 pub use conv::conv1d;
 pub use conv3d::conv3d;
 pub use ema::Ema;
-pub use error::{NnError, Result};
+pub use error::{NnError, Result, SavedProblem};
 pub use linear::linear;
 pub use mlp::Mlp;
 pub use norm::group_norm;

@@ -5,7 +5,7 @@
 
 use candle_core::{Device, Tensor};
 
-use crate::error::Result;
+use crate::error::{NnError, Result};
 
 /// Per-feature statistics of D features.
 #[derive(Debug, Clone, PartialEq)]
@@ -105,9 +105,7 @@ impl Normalizer {
 
     /// Reads the statistics saved by [`Self::named_tensors`]; the problem, if they are missing
     /// or malformed.
-    pub fn from_named(
-        tensors: &std::collections::BTreeMap<String, Tensor>,
-    ) -> Result<Self, String> {
+    pub fn from_named(tensors: &std::collections::BTreeMap<String, Tensor>) -> Result<Self> {
         Self::from_named_as(tensors, "normalizer")
     }
 
@@ -115,13 +113,13 @@ impl Normalizer {
     pub fn from_named_as(
         tensors: &std::collections::BTreeMap<String, Tensor>,
         prefix: &str,
-    ) -> Result<Self, String> {
-        let read = |name: &str| -> Result<Vec<f32>, String> {
+    ) -> Result<Self> {
+        let read = |name: &str| -> Result<Vec<f32>> {
             tensors
                 .get(name)
-                .ok_or_else(|| format!("missing the normaliser (`{name}`)"))?
+                .ok_or_else(|| NnError::missing(name))?
                 .to_vec1::<f32>()
-                .map_err(|e| format!("`{name}`: {e}"))
+                .map_err(|e| NnError::malformed(name, e))
         };
         let (mean, std) = (
             read(&format!("{prefix}.mean"))?,
@@ -131,7 +129,9 @@ impl Normalizer {
             || !mean.iter().all(|m| m.is_finite())
             || !std.iter().all(|s| s.is_finite() && *s > 0.0)
         {
-            return Err("the normaliser's statistics are malformed".into());
+            let problem = "holds a malformed normaliser (means and deviations of unequal \
+                           lengths, not finite, or a deviation not positive)";
+            return Err(NnError::malformed(&format!("{prefix}.std"), problem));
         }
         Ok(Self { mean, std })
     }

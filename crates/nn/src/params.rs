@@ -124,20 +124,14 @@ impl Params {
         &self,
         tensors: &std::collections::BTreeMap<String, Tensor>,
         prefix: &str,
-    ) -> Result<(), String> {
+    ) -> Result<()> {
         for (name, var) in &self.vars {
             let key = format!("{prefix}{name}");
-            let saved = tensors
-                .get(&key)
-                .ok_or_else(|| format!("missing tensor `{key}`"))?;
-            if saved.dims() != var.as_tensor().dims() {
-                return Err(format!(
-                    "`{key}` has shape {:?}, expected {:?}",
-                    saved.dims(),
-                    var.as_tensor().dims()
-                ));
+            let saved = tensors.get(&key).ok_or_else(|| NnError::missing(&key))?;
+            if let Some(err) = NnError::shape(&key, saved.dims(), var.as_tensor().dims()) {
+                return Err(err);
             }
-            var.set(saved).map_err(|e| format!("`{key}`: {e}"))?;
+            var.set(saved).map_err(|e| NnError::malformed(&key, e))?;
         }
         Ok(())
     }

@@ -65,7 +65,7 @@ impl Training {
         params: &Params,
         step: u64,
         tensors: &BTreeMap<String, Tensor>,
-    ) -> std::result::Result<(), String> {
+    ) -> Result<()> {
         params.load(tensors, "")?;
         self.ema.restore(tensors)?;
         self.optimizer.restore(step, tensors)

@@ -106,6 +106,55 @@ fn a_resumed_optimiser_continues_exactly_and_checkpoints_round_trip() {
 }
 
 #[test]
+fn a_save_stopped_at_any_point_leaves_one_whole_checkpoint() {
+    let device = Device::Cpu;
+    let save = |dir: &std::path::Path, step: u64, value: f32| {
+        let t = Tensor::new(&[value; 4], &device).unwrap();
+        checkpoint::save(
+            dir,
+            "toy",
+            step,
+            toml::Table::new(),
+            None,
+            &[("w".into(), t)],
+        )
+        .unwrap();
+    };
+    let loaded = |dir: &std::path::Path| {
+        let c = checkpoint::load(dir, "toy", &device).unwrap();
+        (c.step, c.tensors["w"].to_vec1::<f32>().unwrap()[0])
+    };
+    let (old, new) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    save(old.path(), 25, 1.0);
+    save(new.path(), 50, 2.0);
+    let copy = |from: &str, to: &str| {
+        std::fs::copy(new.path().join(from), old.path().join(to)).unwrap();
+    };
+    // Stopped after the next tensors were written, before the commit: the old checkpoint.
+    copy("tensors.safetensors", "tensors.next.safetensors");
+    assert_eq!(loaded(old.path()), (25, 1.0));
+    let before = checkpoint::content_hash(old.path()).unwrap();
+    // Stopped after the commit, before the tensors moved into place: the new one.
+    copy("checkpoint.toml", "checkpoint.toml");
+    assert_eq!(loaded(old.path()), (50, 2.0));
+    let after = checkpoint::content_hash(old.path()).unwrap();
+    assert_ne!(before, after);
+    assert_eq!(after, checkpoint::content_hash(new.path()).unwrap());
+    // A header whose tensors are nowhere is refused, naming the tensors' file.
+    std::fs::remove_file(old.path().join("tensors.next.safetensors")).unwrap();
+    let err = checkpoint::load(old.path(), "toy", &device).unwrap_err();
+    assert!(
+        matches!(&err, NnError::Checkpoint { path, .. } if path.ends_with("tensors.safetensors")),
+        "{err}"
+    );
+    assert!(
+        err.to_string()
+            .contains("step 25, checkpoint.toml those of step 50"),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_checkpoints_name_the_file_and_the_problem() {
     let device = Device::Cpu;
     let dir = tempfile::tempdir().unwrap();

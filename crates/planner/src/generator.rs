@@ -223,14 +223,8 @@ impl SubgoalGenerator {
             ));
         };
         let stops = |level: usize, segments: &[f64], finest: usize| {
-            level >= finest
-                || (level >= min_level
-                    && self.config.resolution.stops(
-                        level,
-                        largest(segments),
-                        self.threshold,
-                        finest,
-                    ))
+            let (resolution, threshold) = (self.config.resolution, self.threshold);
+            resolution.stops(level, largest(segments), threshold, min_level..=finest)
         };
         let hierarchy = self.sampler.hierarchy();
         let finest = hierarchy.len().saturating_sub(1);

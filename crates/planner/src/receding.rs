@@ -144,7 +144,7 @@ impl SubgoalSource for RecedingHorizon {
             whole.extend(ahead.iter().cloned());
             if self
                 .resolution
-                .stops(l, largest(&segments), self.threshold, finest)
+                .stops(l, largest(&segments), self.threshold, 0..=finest)
             {
                 break;
             }

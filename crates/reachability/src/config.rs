@@ -3,6 +3,8 @@
 use serde::{Deserialize, Serialize};
 use subdiff_nn::AdamWConfig;
 
+use crate::error::ReachabilityError;
+
 /// Parameters of the reachability model; the paper's where it gives them (40 bins).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -63,18 +65,18 @@ impl ReachabilityConfig {
     pub const MAX_SIZES: (usize, usize, usize, usize) = (10_000, 16_384, 64, 1 << 20);
 
     /// Checks the fields.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ReachabilityError> {
         let (bins, hidden, layers, batch) = Self::MAX_SIZES;
         if self.bins > bins
             || self.hidden > hidden
             || self.layers > layers
             || self.batch_size > batch
         {
-            return Err(format!(
+            return Err(ReachabilityError::Config(format!(
                 "bins, hidden, layers and batch_size must be at most {bins}, {hidden}, {layers} \
                  and {batch}, got {}, {}, {} and {}",
                 self.bins, self.hidden, self.layers, self.batch_size
-            ));
+            )));
         }
         if self.bins < 2
             || self.hidden == 0
@@ -82,28 +84,35 @@ impl ReachabilityConfig {
             || self.batch_size == 0
             || self.max_gap == 0
         {
-            return Err(
+            return Err(ReachabilityError::Config(
                 "bins (>= 2), hidden, layers, batch_size and max_gap must be positive".into(),
-            );
+            ));
         }
         if !(self.temperature.is_finite() && self.temperature > 0.0) {
-            return Err(format!(
+            return Err(ReachabilityError::Config(format!(
                 "temperature must be positive, got {}",
                 self.temperature
-            ));
+            )));
         }
         if !(0.0..=1.0).contains(&self.negative_fraction) {
-            return Err(format!(
+            return Err(ReachabilityError::Config(format!(
                 "negative_fraction must be in [0, 1], got {}",
                 self.negative_fraction
-            ));
+            )));
         }
         if self.holdout_every < 2 {
-            return Err("holdout_every must be at least 2".into());
+            return Err(ReachabilityError::Config(
+                "holdout_every must be at least 2".into(),
+            ));
         }
         if !(self.horizon.is_finite() && self.horizon > 0.0) {
-            return Err(format!("horizon must be positive, got {}", self.horizon));
+            return Err(ReachabilityError::Config(format!(
+                "horizon must be positive, got {}",
+                self.horizon
+            )));
         }
-        self.optimizer.validate().map_err(|e| e.to_string())
+        self.optimizer
+            .validate()
+            .map_err(|e| ReachabilityError::Config(e.to_string()))
     }
 }

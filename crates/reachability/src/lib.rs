@@ -20,6 +20,6 @@ mod train;
 pub use config::ReachabilityConfig;
 pub use error::{ReachabilityError, Result};
 pub use eval::{Evaluation, evaluate};
-pub use model::{ReachabilityModel, soft_min};
+pub use model::{KIND, ReachabilityModel, soft_min};
 pub use pairs::{PairBatch, evaluation_pairs, far_pairs, split, training_pairs};
-pub use train::{KIND, ReachabilityTrainer, export};
+pub use train::{ReachabilityTrainer, export};

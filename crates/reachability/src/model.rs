@@ -14,7 +14,9 @@ use subdiff_nn::{Mlp, Normalizer, Params};
 
 use crate::config::ReachabilityConfig;
 use crate::error::{ReachabilityError, Result};
-use crate::train::KIND;
+
+/// The checkpoint kind of a saved reachability model.
+pub const KIND: &str = "reachability";
 
 /// The travel-time classifier.
 pub struct ReachabilityModel {
@@ -40,7 +42,7 @@ impl ReachabilityModel {
         normalizer: Normalizer,
         mut params: Params,
     ) -> Result<Self> {
-        config.validate().map_err(ReachabilityError::Config)?;
+        config.validate()?;
         let hidden = vec![config.hidden; config.layers];
         let inputs = 3 * normalizer.dim();
         let mlp = Mlp::new(&mut params, "", inputs, &hidden, "logits", config.bins)?;
@@ -87,17 +89,19 @@ impl ReachabilityModel {
 
     /// The model of a loaded checkpoint; `dir` names it in errors.
     pub(crate) fn from_checkpoint(saved: &Checkpoint, dir: &Path, device: &Device) -> Result<Self> {
-        let mismatch = |p: String| ReachabilityError::Mismatch(format!("{}: {p}", dir.display()));
-        let config: ReachabilityConfig = saved.config_as().map_err(mismatch)?;
-        config
-            .validate()
-            .map_err(|p| mismatch(format!("config: {p}")))?;
-        let normalizer = Normalizer::from_named(&saved.tensors).map_err(mismatch)?;
+        let mismatch = |p: &dyn std::fmt::Display| {
+            ReachabilityError::Mismatch(format!("{}: {p}", dir.display()))
+        };
+        let config: ReachabilityConfig = saved.config_as().map_err(|e| mismatch(&e))?;
+        config.validate().map_err(|p| mismatch(&p))?;
+        let normalizer = Normalizer::from_named(&saved.tensors).map_err(|e| mismatch(&e))?;
         // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.
         let params = Params::new(config.seed, device).with_limit(saved.scalars());
-        let model =
-            Self::with_params(&config, normalizer, params).map_err(|e| mismatch(e.to_string()))?;
-        model.params.load(&saved.tensors, "").map_err(mismatch)?;
+        let model = Self::with_params(&config, normalizer, params).map_err(|e| mismatch(&e))?;
+        model
+            .params
+            .load(&saved.tensors, "")
+            .map_err(|e| mismatch(&e))?;
         Ok(model)
     }
 

@@ -14,11 +14,8 @@ use subdiff_nn::{AdamW, Normalizer, Trainer};
 
 use crate::config::ReachabilityConfig;
 use crate::error::{ReachabilityError, Result};
-use crate::model::ReachabilityModel;
+use crate::model::{KIND, ReachabilityModel};
 use crate::pairs::{split, training_pairs};
-
-/// The checkpoint kind.
-pub const KIND: &str = "reachability";
 
 /// A model being trained on a dataset.
 pub struct ReachabilityTrainer<'a> {
@@ -33,7 +30,7 @@ pub struct ReachabilityTrainer<'a> {
 impl<'a> ReachabilityTrainer<'a> {
     /// A fresh model with its normaliser fit on the training trajectories of `dataset`.
     pub fn new(config: &ReachabilityConfig, dataset: &'a Dataset, device: &Device) -> Result<Self> {
-        config.validate().map_err(ReachabilityError::Config)?;
+        config.validate()?;
         if dataset.len() < 2 || dataset.horizon() < 2 {
             return Err(ReachabilityError::Mismatch(format!(
                 "the dataset has {} trajectories of {} steps: training needs at least 2 of at \

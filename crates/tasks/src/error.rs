@@ -47,9 +47,12 @@ pub enum TaskError {
         step: usize,
         /// What went wrong.
         #[source]
-        source: crate::planner::PlannerError,
+        source: PlannerError,
     },
 }
+
+/// A planner's failure: any error, kept as the source of [`TaskError::Planner`].
+pub type PlannerError = Box<dyn std::error::Error + Send + Sync>;
 
 /// The crate's result type.
 pub type Result<T, E = TaskError> = std::result::Result<T, E>;

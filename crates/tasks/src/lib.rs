@@ -32,6 +32,7 @@ mod collect;
 mod error;
 pub mod metric;
 mod notebook;
+mod pair;
 mod placement;
 mod planner;
 mod random_policy;
@@ -42,15 +43,25 @@ mod task;
 mod testset;
 
 pub use collect::{CollectPlan, collect, coverage, parts_dir};
-pub use error::{Result, TaskError};
+pub use error::{PlannerError, Result, TaskError};
 pub use notebook::NotebookTask;
+pub use pair::{ObstaclePose, TestPair};
 pub use placement::{Placement, closes_on_table, hinge_from_closed};
-pub use planner::{Generation, PlanStep, Planner, PlannerError};
+pub use planner::{Generation, PlanStep, Planner};
 pub use random_policy::{RandomPolicyConfig, collect_trajectory};
 pub use rope::{ROPE_LENGTH, RopeTask};
 pub use runner::{
     EpisodeRecord, ObstacleMeasures, StepRecord, run_episode, run_episode_with_progress,
 };
-pub use script::{MAX_START_STEPS, REACH_MARGIN, Script};
-pub use task::{Aabb, Check, Episode, Joint, Outcome, Surface, Task, assets_dir, task_by_name};
-pub use testset::{ObstaclePose, TestPair, TestSet};
+pub use script::{Aabb, MAX_START_STEPS, REACH_MARGIN, Script};
+pub use task::{Check, Episode, Joint, Outcome, Surface, Task, assets_dir};
+pub use testset::TestSet;
+
+/// The task called `name`.
+pub fn task_by_name(name: &str) -> Result<Box<dyn Task>> {
+    match name {
+        "rope" => Ok(Box::new(RopeTask::new()?)),
+        "notebook" => Ok(Box::new(NotebookTask::new()?)),
+        other => Err(TaskError::UnknownTask(other.to_string())),
+    }
+}

@@ -26,15 +26,11 @@ use subdiff_dynamics::{Model, PhysicsState, Simulator};
 use subdiff_sdf::{Scene, Shape, SignedDistance};
 
 use crate::error::{Result, TaskError};
-use crate::placement::{cross, dot, outward, sub};
-use crate::script::{MAX_START_STEPS, Script, jitter};
-use crate::task::{Aabb, Check, Joint, Outcome, Surface, Task, load_model};
-use crate::testset::{ObstaclePose, TestPair};
+use crate::pair::{ObstaclePose, TestPair};
+use crate::placement::{TABLE_FOOTPRINT, TABLE_TOP, cross, dot, outward, sub, table_margin};
+use crate::script::{Aabb, MAX_START_STEPS, Script, jitter};
+use crate::task::{Check, Joint, Outcome, Surface, Task, load_model};
 
-/// The table's top, metres.
-pub const TABLE_TOP: f64 = 0.3;
-/// The table's footprint: x range, then y range, metres.
-pub const TABLE_FOOTPRINT: [[f64; 2]; 2] = [[0.35, 0.75], [-0.25, 0.25]];
 const OBSTACLES: [&str; 3] = ["obstacle0", "obstacle1", "obstacle2"];
 /// Hinge angle of the closed notebook, radians.
 const CLOSED: f64 = -std::f64::consts::PI;
@@ -566,22 +562,6 @@ fn lay_and_close(grip: [f64; 3], laying: &Laying, rng: &mut ChaCha8Rng) -> Vec<[
     waypoints.extend(jitter(&lay_close[..laying.jittered], 0.01, rng));
     waypoints.extend(&lay_close[laying.jittered..]);
     waypoints
-}
-
-/// How far the keypoints lie inside the table top at the least (metres; negative when one is
-/// off it: outside the footprint or below the top).
-pub(crate) fn table_margin(keypoints: impl IntoIterator<Item = [f64; 3]>) -> f64 {
-    let [[x0, x1], [y0, y1]] = TABLE_FOOTPRINT;
-    keypoints
-        .into_iter()
-        .map(|k| {
-            (k[0] - x0)
-                .min(x1 - k[0])
-                .min(k[1] - y0)
-                .min(y1 - k[1])
-                .min(k[2] - TABLE_TOP)
-        })
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// The random pairs' rules (`notebook-50.toml`, seeds from 8000; `notebook-validation.toml`,

@@ -5,7 +5,10 @@
 //! the notebook on the table ([`closes_on_table`]): the motion a dataset must hold for the
 //! diffuser to learn it.
 
-use crate::notebook::table_margin;
+/// The table's top, metres.
+pub(crate) const TABLE_TOP: f64 = 0.3;
+/// The table's footprint: x range, then y range, metres.
+pub(crate) const TABLE_FOOTPRINT: [[f64; 2]; 2] = [[0.35, 0.75], [-0.25, 0.25]];
 
 /// A cover's mean keypoint distance to its place in the goal below which it counts as in
 /// place, cm.
@@ -129,6 +132,22 @@ pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
     dot(sub(a, b), sub(a, b)).sqrt()
+}
+
+/// How far the keypoints lie inside the table top at the least (metres; negative when one is
+/// off it: outside the footprint or below the top).
+pub(crate) fn table_margin(keypoints: impl IntoIterator<Item = [f64; 3]>) -> f64 {
+    let [[x0, x1], [y0, y1]] = TABLE_FOOTPRINT;
+    keypoints
+        .into_iter()
+        .map(|k| {
+            (k[0] - x0)
+                .min(x1 - k[0])
+                .min(k[1] - y0)
+                .min(y1 - k[1])
+                .min(k[2] - TABLE_TOP)
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 #[cfg(test)]

@@ -4,11 +4,8 @@ use std::time::Duration;
 
 use subdiff_dynamics::{Observation, PhysicsState};
 
+use crate::error::PlannerError;
 use crate::task::Episode;
-
-/// A planner's failure: any error, kept as the source of
-/// [`TaskError::Planner`](crate::TaskError::Planner).
-pub type PlannerError = Box<dyn std::error::Error + Send + Sync>;
 
 /// A subgoal chain generated at one control step.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

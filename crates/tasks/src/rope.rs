@@ -14,9 +14,9 @@ use rand_chacha::ChaCha8Rng;
 use subdiff_dynamics::{Model, Simulator};
 
 use crate::error::Result;
-use crate::script::{MAX_START_STEPS, Script, jitter};
-use crate::task::{Aabb, Surface, Task, load_model};
-use crate::testset::TestPair;
+use crate::pair::TestPair;
+use crate::script::{Aabb, MAX_START_STEPS, Script, jitter};
+use crate::task::{Surface, Task, load_model};
 
 /// The rope's length, metres: no gripper target lies farther than this from the anchor.
 pub const ROPE_LENGTH: f64 = 0.5;

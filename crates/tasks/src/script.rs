@@ -10,7 +10,15 @@ use serde::{Deserialize, Serialize};
 use subdiff_dynamics::Simulator;
 
 use crate::error::{Result, TaskError};
-use crate::task::Aabb;
+
+/// An axis-aligned box, metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aabb {
+    /// The lower corner.
+    pub min: [f64; 3],
+    /// The upper corner.
+    pub max: [f64; 3],
+}
 
 /// How far beyond its task's workspace (the random policy's box) a script's waypoints may go,
 /// metres: valid pairs may reach past the random policy, never across the room.

@@ -6,8 +6,8 @@ use subdiff_dynamics::{ControlConfig, Fit, Model, PhysicsState, Simulator};
 use subdiff_sdf::Scene;
 
 use crate::error::{Result, TaskError};
-use crate::script::MAX_START_STEPS;
-use crate::testset::TestPair;
+use crate::pair::TestPair;
+use crate::script::{Aabb, MAX_START_STEPS};
 
 /// The assets folder: `SUBDIFF_ASSETS` if set, else the repository's `assets/`.
 pub fn assets_dir() -> PathBuf {
@@ -38,15 +38,6 @@ pub struct Surface {
     pub segments: Vec<[usize; 2]>,
     /// Keypoint quadruples.
     pub quads: Vec<[usize; 4]>,
-}
-
-/// An axis-aligned box, metres.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Aabb {
-    /// The lower corner.
-    pub min: [f64; 3],
-    /// The upper corner.
-    pub max: [f64; 3],
 }
 
 /// A joint of the object as it is now: its axis, and how far the held part can turn about it.
@@ -315,14 +306,5 @@ pub trait Task: Send + Sync {
         assets_dir()
             .join("testsets")
             .join(format!("{}.toml", self.name()))
-    }
-}
-
-/// The task called `name`.
-pub fn task_by_name(name: &str) -> Result<Box<dyn Task>> {
-    match name {
-        "rope" => Ok(Box::new(crate::rope::RopeTask::new()?)),
-        "notebook" => Ok(Box::new(crate::notebook::NotebookTask::new()?)),
-        other => Err(TaskError::UnknownTask(other.to_string())),
     }
 }

@@ -1,8 +1,5 @@
-//! Test sets: start/goal pairs stored as TOML under `assets/testsets/`.
-//!
-//! A pair holds the scripted gripper motion that leads from the model's initial state to the
-//! start, the scripted motion that led from the start to the goal (so that every goal is
-//! physically reachable, within the episode limit), and the goal keypoints it produced.
+//! Test sets: a task's start/goal pairs ([`TestPair`]) stored as TOML under
+//! `assets/testsets/`, every pair checked against the task when read.
 
 use std::path::Path;
 
@@ -11,93 +8,50 @@ use serde::{Deserialize, Serialize};
 use subdiff_dynamics::Simulator;
 
 use crate::error::{Result, TaskError};
-use crate::script::{MAX_START_STEPS, Script};
+use crate::pair::TestPair;
+use crate::script::MAX_START_STEPS;
 use crate::task::Task;
 
-/// One start/goal pair.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TestPair {
-    /// A short name (the shape, for the rope).
-    pub name: String,
-    /// The seed the pair was generated from (it also seeds the episode's obstacles).
-    pub seed: u64,
-    /// From the model's initial state to the start.
-    pub start: Script,
-    /// From the start to the goal (the proof of reachability).
-    pub goal_script: Script,
-    /// The goal keypoints, K × 3 values, metres.
-    pub goal: Vec<f64>,
-    /// Where the episode's mocap obstacles stand, if the pair fixes them (else the task
-    /// places them from the seed); an empty list is not written, so sets made before the
-    /// field existed read and write the same.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub obstacles: Vec<ObstaclePose>,
-}
-
-/// A mocap obstacle's pose, fixed by a test pair.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ObstaclePose {
-    /// The mocap body's name in the task's model.
-    pub body: String,
-    /// Its position, metres.
-    pub position: [f64; 3],
-    /// Its orientation, a quaternion (w, x, y, z), normalised when placed.
-    pub orientation: [f64; 4],
-}
-
-impl TestPair {
-    /// Places the pair's obstacles (if it fixes them) in `sim`.
-    pub fn place_obstacles(&self, sim: &mut Simulator) -> Result<()> {
-        for obstacle in &self.obstacles {
-            sim.set_mocap_pose(&obstacle.body, obstacle.position, obstacle.orientation)?;
+/// Checks `pair`'s obstacles (placed in the scratch simulator `scratch`: bodies that exist and
+/// poses within the task's reach) and both scripts (see [`TestSet::read`]); `initial` is
+/// the gripper's position in the model's initial state, where the start script begins.
+fn check_pair(
+    pair: &TestPair,
+    task: &dyn Task,
+    scratch: &mut Simulator,
+    initial: [f64; 3],
+) -> Result<(), String> {
+    let reach = task.script_reach();
+    for obstacle in &pair.obstacles {
+        let inside = (0..3)
+            .all(|c| reach.min[c] <= obstacle.position[c] && obstacle.position[c] <= reach.max[c]);
+        if !inside {
+            return Err(format!(
+                "obstacle `{}` at {:?} is outside the task's reach",
+                obstacle.body, obstacle.position
+            ));
         }
-        Ok(())
+        scratch
+            .set_mocap_pose(&obstacle.body, obstacle.position, obstacle.orientation)
+            .map_err(|e| format!("obstacle `{}`: {e}", obstacle.body))?;
     }
-
-    /// Checks the obstacles (placed in the scratch simulator `scratch`: bodies that exist and
-    /// poses within the task's reach) and both scripts (see [`TestSet::read`]); `initial` is
-    /// the gripper's position in the model's initial state, where the start script begins.
-    fn check(
-        &self,
-        task: &dyn Task,
-        scratch: &mut Simulator,
-        initial: [f64; 3],
-    ) -> Result<(), String> {
-        let reach = task.script_reach();
-        for obstacle in &self.obstacles {
-            let inside = (0..3).all(|c| {
-                reach.min[c] <= obstacle.position[c] && obstacle.position[c] <= reach.max[c]
-            });
-            if !inside {
-                return Err(format!(
-                    "obstacle `{}` at {:?} is outside the task's reach",
-                    obstacle.body, obstacle.position
-                ));
-            }
-            scratch
-                .set_mocap_pose(&obstacle.body, obstacle.position, obstacle.orientation)
-                .map_err(|e| format!("obstacle `{}`: {e}", obstacle.body))?;
-        }
-        let max_delta = task.model().control().max_delta;
-        let scripts = [
-            ("start", &self.start, initial, MAX_START_STEPS),
-            (
-                "goal_script",
-                &self.goal_script,
-                self.start.end(initial),
-                task.episode_limit(),
-            ),
-        ];
-        for (name, script, from, limit) in scripts {
-            script
-                .check_reach(&reach)
-                .and_then(|()| script.controls(from, max_delta, limit).map(drop))
-                .map_err(|p| format!("{name}: {p}"))?;
-        }
-        Ok(())
+    let max_delta = task.model().control().max_delta;
+    let scripts = [
+        ("start", &pair.start, initial, MAX_START_STEPS),
+        (
+            "goal_script",
+            &pair.goal_script,
+            pair.start.end(initial),
+            task.episode_limit(),
+        ),
+    ];
+    for (name, script, from, limit) in scripts {
+        script
+            .check_reach(&reach)
+            .and_then(|()| script.controls(from, max_delta, limit).map(drop))
+            .map_err(|p| format!("{name}: {p}"))?;
     }
+    Ok(())
 }
 
 /// The test pairs of one task.
@@ -146,7 +100,7 @@ impl TestSet {
                     pair.name
                 )));
             }
-            pair.check(task, &mut scratch, initial)
+            check_pair(pair, task, &mut scratch, initial)
                 .map_err(|p| problem(format!("pair `{}`: {p}", pair.name)))?;
         }
         Ok(set)

@@ -10,8 +10,9 @@ use anyhow::Result;
 use plotters::prelude::*;
 use subdiff_tasks::EpisodeRecord;
 
-use crate::fonts::{self, SANS};
-use crate::report::{atomic_write, square_around, top_view};
+use crate::style::{self, SANS};
+use crate::results::{square_around, top_view};
+use crate::write_file;
 
 /// Regeneration steps drawn in the top view.
 const SHOWN: usize = 4;
@@ -20,11 +21,11 @@ const SHOWN: usize = 4;
 pub fn write(path: &Path, record: &EpisodeRecord) -> Result<()> {
     let mut svg = String::new();
     draw(&mut svg, record)?;
-    atomic_write(path, svg.as_bytes())
+    write_file(path, svg.as_bytes())
 }
 
 fn draw(svg: &mut String, record: &EpisodeRecord) -> Result<()> {
-    fonts::register();
+    style::register();
     let root = SVGBackend::with_string(svg, (900, 420)).into_drawing_area();
     root.fill(&WHITE)?;
     let (left, right) = root.split_horizontally(440);
@@ -117,11 +118,7 @@ fn draw(svg: &mut String, record: &EpisodeRecord) -> Result<()> {
                 .map(|p| Circle::new(p, 2, color.filled())),
         )?;
     }
-    top.configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font((SANS, 11))
-        .draw()?;
+    style::legend(&mut top, 11, SeriesLabelPosition::MiddleRight)?;
     root.present()?;
     Ok(())
 }

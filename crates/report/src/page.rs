@@ -4,7 +4,7 @@
 //! the goal, the chain of subgoals followed at that step, the gripper's path and the
 //! obstacles' footprints; the distance to the goal and the number of subgoals against the
 //! step; and the summary table. The data goes in as JSON, the drawing is the page's own script
-//! (`report_page.html`) on canvases.
+//! (`page.html`) on canvases.
 
 use std::path::Path;
 
@@ -13,10 +13,11 @@ use serde::Serialize;
 use subdiff_sdf::{Scene, Shape};
 use subdiff_tasks::{EpisodeRecord, Task};
 
-use crate::report::{atomic_write, pairs_per_seed};
+use crate::results::pairs_per_seed;
+use crate::write_file;
 
 /// The page's markup, style and script; `/*DATA*/` stands for the run's JSON.
-const TEMPLATE: &str = include_str!("report_page.html");
+const TEMPLATE: &str = include_str!("page.html");
 
 /// Top-view coordinates are rounded to 0.1 mm: the page stays small.
 fn xy(point: &[f64]) -> [f64; 2] {
@@ -130,7 +131,7 @@ pub fn write(
     };
     // `</` inside the JSON would end the script element early.
     let json = serde_json::to_string(&page)?.replace("</", "<\\/");
-    atomic_write(path, TEMPLATE.replace("/*DATA*/", &json).as_bytes())
+    write_file(path, TEMPLATE.replace("/*DATA*/", &json).as_bytes())
 }
 
 /// The object's edges: its surface's segments and quadrilaterals' sides, or the keypoints in

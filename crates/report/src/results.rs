@@ -4,14 +4,15 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use plotters::prelude::*;
 use serde::Serialize;
 use subdiff_nn::KernelLevel;
 use subdiff_tasks::metric::mean_std;
 use subdiff_tasks::{EpisodeRecord, ObstacleMeasures};
 
-use crate::fonts::{self, SANS};
+use crate::style::{self, SANS};
+use crate::write_file;
 
 #[derive(Serialize)]
 struct CheckResult<'a> {
@@ -116,7 +117,7 @@ impl std::fmt::Display for ObstacleSummary {
 
 /// How many episodes each seed has in an evaluation's records, which eval orders seed by seed
 /// (every pair of the first seed, then of the next).
-pub fn pairs_per_seed(episodes: usize, seeds: usize) -> usize {
+pub(crate) fn pairs_per_seed(episodes: usize, seeds: usize) -> usize {
     (episodes / seeds.max(1)).max(1)
 }
 
@@ -197,7 +198,7 @@ pub fn write(
         obstacles: ObstacleSummary::of(obstacles),
         pairs,
     };
-    atomic_write(
+    write_file(
         &out.join("results.json"),
         serde_json::to_string_pretty(&results)?.as_bytes(),
     )?;
@@ -222,37 +223,18 @@ pub fn write(
         }
         csv.push('\n');
     }
-    atomic_write(&out.join("distances.csv"), csv.as_bytes())?;
+    write_file(&out.join("distances.csv"), csv.as_bytes())?;
 
     let mut svg = String::new();
     plot(&mut svg, task, method, records)?;
-    atomic_write(&out.join("plot.svg"), svg.as_bytes())?;
+    write_file(&out.join("plot.svg"), svg.as_bytes())?;
     Ok((mean_cm, std_cm))
-}
-
-/// Checks, before the work that fills it, that `--out` names a file (`what` it will hold)
-/// and not a folder, and creates the folder it goes in.
-pub fn prepare_output_file(path: &Path, what: &str) -> Result<()> {
-    anyhow::ensure!(
-        !path.is_dir(),
-        "{}: a folder; --out takes the {what}'s file path",
-        path.display()
-    );
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
-    Ok(())
-}
-
-/// Writes `bytes` to `path` whole or not at all ([`subdiff_files::write`]), an error naming it.
-pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
-    subdiff_files::write(path, bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Distance against step for every pair (left), and for each pair its final keypoints
 /// (solid) against its goal (dashed) seen from above (right, one panel per pair).
 fn plot(svg: &mut String, task: &str, method: &str, records: &[EpisodeRecord]) -> Result<()> {
-    fonts::register();
+    style::register();
     let columns = records.len().div_ceil(2).max(1);
     let root = SVGBackend::with_string(svg, (400 + 220 * columns as u32, 440)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -319,11 +301,7 @@ fn plot(svg: &mut String, task: &str, method: &str, records: &[EpisodeRecord]) -
             top.draw_series(points.iter().map(|&p| Circle::new(p, 2, color.filled())))?;
         }
         if i == 0 {
-            top.configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .label_font((SANS, 10))
-                .draw()?;
+            style::legend(&mut top, 10, SeriesLabelPosition::MiddleRight)?;
         }
     }
     root.present()?;
@@ -331,13 +309,13 @@ fn plot(svg: &mut String, task: &str, method: &str, records: &[EpisodeRecord]) -
 }
 
 /// The keypoints of a state (K × 3 values) seen from above: (x, y) each.
-pub fn top_view(state: &[f64]) -> Vec<(f64, f64)> {
+pub(crate) fn top_view(state: &[f64]) -> Vec<(f64, f64)> {
     state.chunks_exact(3).map(|k| (k[0], k[1])).collect()
 }
 
 /// A square view (x and y ranges, metres) around `points` with 3 cm to spare and at least
 /// 10 cm across; ±0.5 m around the origin for no points.
-pub fn square_around<'a>(
+pub(crate) fn square_around<'a>(
     points: impl IntoIterator<Item = &'a (f64, f64)>,
 ) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
     let (mut lo, mut hi) = (

@@ -1,11 +1,9 @@
 //! `subdiff table`: the paper's Table 1 as one command. Runs methods × tasks × test sets ×
 //! seeds (or one shard of them) through [`subdiff_experiment::table`], which keeps each
 //! episode's row in small CSV files, then rebuilds `table.md` and the charts from every row
-//! there is ([`markdown`]). A pair whose row holds today's key (the episode store's key:
+//! there is ([`subdiff_report::table`]). A pair whose row holds today's key (the episode store's key:
 //! method, config, models, pair, seed, length) is not run again, so the table accumulates
 //! across runs, shards and machines.
-
-mod markdown;
 
 use std::path::{Path, PathBuf};
 
@@ -141,7 +139,7 @@ pub fn run(args: &TableArgs) -> Result<()> {
         }
     }
     let level = args.kernels.unwrap_or_else(KernelLevel::detect);
-    let written = markdown::write(&setting, level)?;
+    let written = subdiff_report::table::write(&setting, level)?;
     say!("wrote {}", written.display());
     Ok(())
 }

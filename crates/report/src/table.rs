@@ -10,15 +10,16 @@ use anyhow::{Context, Result};
 use plotters::prelude::*;
 use subdiff_experiment::Variant;
 use subdiff_experiment::stats::Interval;
-use subdiff_experiment::table::{Setting, Shown, TASKS, summary};
+use subdiff_experiment::table::{Setting, Shown, TASKS, report_lock, summary};
 use subdiff_nn::KernelLevel;
 
-use crate::fonts::{self, SANS};
-use crate::report::atomic_write;
+use crate::style::{self, SANS};
+use crate::write_file;
 
 /// Rebuilds `table.md` (and the charts) in the rows' folder from the rows current on `level`
 /// (this machine's, or the level of rows made elsewhere); returns its path.
 pub fn write(setting: &Setting, level: KernelLevel) -> Result<PathBuf> {
+    let _report = report_lock(&setting.out)?;
     let summary = summary(setting, level)?;
     let mut text = String::from(HEAD);
     text += &format!(
@@ -103,7 +104,7 @@ pub fn write(setting: &Setting, level: KernelLevel) -> Result<PathBuf> {
     }
     let path = setting.out.join("table.md");
     std::fs::create_dir_all(&setting.out)?;
-    atomic_write(&path, text.as_bytes())?;
+    write_file(&path, text.as_bytes())?;
     Ok(path)
 }
 
@@ -161,7 +162,7 @@ fn draw(
     methods: &[&Variant],
     shown: &BTreeMap<(&str, &'static str), Shown>,
 ) -> Result<()> {
-    fonts::register();
+    style::register();
     // Wide enough for the title with one task.
     let size = ((40 + 340 * tasks.len() as u32).max(600), 400);
     // The encoder takes the format from the extension, which `write_with` keeps last.
@@ -216,13 +217,7 @@ fn draw(
                     )))?;
                 }
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .label_font((SANS, 11))
-                .draw()?;
+            style::legend(&mut chart, 11, SeriesLabelPosition::UpperRight)?;
         }
         root.present()?;
         Ok(())

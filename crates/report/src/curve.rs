@@ -7,13 +7,13 @@ use std::path::Path;
 use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
 
-use crate::fonts::{self, SANS};
+use crate::style::{self, SANS};
 
 const SIZE: (u32, u32) = (900, 520);
 
 /// Draws `losses` to `path` (written whole, then renamed into place).
 pub fn write_png(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<()> {
-    fonts::register();
+    style::register();
     // The encoder takes the format from the extension, which `write_with` keeps last.
     subdiff_files::write_with(path, |partial| {
         draw(partial, title, losses)
@@ -79,12 +79,7 @@ fn draw(path: &Path, title: &str, losses: &[(u64, f32)]) -> Result<(), Box<dyn s
             .draw_series(LineSeries::new(mean, dark.stroke_width(2)))?
             .label(format!("running mean over {window} steps"))
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], dark));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font((SANS, 14))
-            .draw()?;
+        style::legend(&mut chart, 14, SeriesLabelPosition::MiddleRight)?;
     }
     root.present()?;
     Ok(())
