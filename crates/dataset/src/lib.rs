@@ -47,8 +47,11 @@
 
 mod dataset;
 mod error;
+mod file;
+mod merge;
 mod meta;
 pub mod obstacle;
+mod validate;
 
 pub use dataset::{Dataset, Trajectory};
 pub use error::{DatasetError, Result};
