@@ -10,8 +10,8 @@ use anyhow::Result;
 use plotters::prelude::*;
 use subdiff_tasks::EpisodeRecord;
 
-use crate::style::{self, SANS};
 use crate::results::{square_around, top_view};
+use crate::style::{self, SANS};
 use crate::write_file;
 
 /// Regeneration steps drawn in the top view.

@@ -2,9 +2,9 @@
 
 pub mod curve;
 pub mod episode_plot;
-mod style;
 pub mod page;
 pub mod results;
+mod style;
 pub mod table;
 
 use std::path::Path;
