@@ -11,6 +11,7 @@ use subdiff_baselines::DecisionDiffuser;
 use subdiff_dynamics::{Observation, PhysicsState};
 use subdiff_tasks::{Episode, Generation, PlanStep, Planner, PlannerError};
 
+use crate::error::Error;
 use crate::policy_planner::sample_seed;
 
 /// The model, the episode's goal and the plan being followed.
@@ -81,10 +82,8 @@ impl Planner for DecisionPlanner {
         let action = self.model.act(&current, &self.plan[next], &gripper)?;
         let command = action.map(f64::from);
         if command.iter().any(|x| !x.is_finite()) {
-            return Err(format!(
-                "the inverse dynamics gave a non-finite action {command:?} at step {step}"
-            )
-            .into());
+            let by = "the inverse dynamics";
+            return Err(Error::NonFiniteCommand { by, command }.into());
         }
         Ok(PlanStep {
             command,

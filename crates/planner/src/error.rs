@@ -32,9 +32,14 @@ pub enum Error {
     /// A baseline's model failed.
     #[error(transparent)]
     Baseline(#[from] subdiff_baselines::BaselineError),
-    /// MPPI's command is not finite.
-    #[error("MPPI returned a non-finite command {0:?}")]
-    NonFiniteCommand([f64; 3]),
+    /// A command that is not finite, and what gave it (MPPI, a policy, an inverse dynamics).
+    #[error("{by} gave a non-finite command {command:?}")]
+    NonFiniteCommand {
+        /// What gave it.
+        by: &'static str,
+        /// The command.
+        command: [f64; 3],
+    },
     /// A generated chain holds a non-finite value.
     #[error("the generated chain holds a non-finite value (level {level})")]
     NonFinite {

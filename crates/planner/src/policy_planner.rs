@@ -11,6 +11,8 @@ use subdiff_baselines::DiffusionPolicy;
 use subdiff_dynamics::{Observation, PhysicsState};
 use subdiff_tasks::{Episode, PlanStep, Planner, PlannerError};
 
+use crate::error::Error;
+
 /// The policy, its observation history and the actions of its current chunk.
 pub struct PolicyPlanner {
     policy: Arc<DiffusionPolicy>,
@@ -79,9 +81,8 @@ impl Planner for PolicyPlanner {
             .pop_front()
             .expect("a chunk of at least one action");
         if command.iter().any(|x| !x.is_finite()) {
-            return Err(
-                format!("the policy gave a non-finite action {command:?} at step {step}").into(),
-            );
+            let by = "the policy";
+            return Err(Error::NonFiniteCommand { by, command }.into());
         }
         Ok(PlanStep {
             command,

@@ -99,7 +99,10 @@ impl ChainTracker {
         let command = self.mppi.command(state, &mut cost)?;
         let u = [command.actions[0], command.actions[1], command.actions[2]];
         if !u.iter().all(|x| x.is_finite()) {
-            return Err(Error::NonFiniteCommand(u));
+            return Err(Error::NonFiniteCommand {
+                by: "MPPI",
+                command: u,
+            });
         }
         self.previous = u;
         Ok(u)
