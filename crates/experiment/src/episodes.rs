@@ -78,7 +78,7 @@ impl<'a> Episodes<'a> {
             return Ok((record, true));
         }
         let mut episode = self.task.episode(pair)?;
-        episode.seed = episode.seed.wrapping_add(seed);
+        episode.seed = pair.episode_seed(seed);
         let record = run_episode_with_progress(
             self.task,
             self.planner.as_mut(),

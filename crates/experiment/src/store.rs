@@ -169,11 +169,7 @@ impl Store {
     /// [`key`](Self::key), and its record if one is kept under that key.
     pub fn slot(&self, pair: &TestPair, seed: u64, steps: usize) -> Slot {
         let key = self.key(pair, seed, steps);
-        let stem = format!(
-            "{}-seed{}-steps{steps}",
-            pair.name,
-            pair.seed.wrapping_add(seed)
-        );
+        let stem = format!("{}-seed{}-steps{steps}", pair.name, pair.episode_seed(seed));
         let kept = std::fs::read(self.path(&stem, "json"))
             .ok()
             .and_then(|bytes| serde_json::from_slice::<Kept<EpisodeRecord>>(&bytes).ok())

@@ -267,7 +267,7 @@ impl Task for NotebookTask {
         (0..10)
             .map(|i| {
                 let seed = 2000 + i as u64;
-                let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(104_729));
+                let mut rng = pair_stream(seed);
                 let start = drag_script(&mut rng);
                 let mut sim = self.start(seed)?;
                 let name = format!("pick-lay-close-{i}");
@@ -369,7 +369,7 @@ fn place_obstacle(
 fn obstacle_pair(task: &NotebookTask, i: usize, first_seed: u64) -> Result<TestPair> {
     for k in 0..10 {
         let seed = first_seed + k;
-        let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(104_729));
+        let mut rng = pair_stream(seed);
         let mut sim = task.start(seed)?;
         let mut placed = Vec::new();
         let mut obstacles = Vec::new();
@@ -580,7 +580,7 @@ fn lay_and_close(grip: [f64; 3], laying: &Laying, rng: &mut ChaCha8Rng) -> Vec<[
 fn random_pair(task: &NotebookTask, name: String, first: u64) -> Result<TestPair> {
     for k in 0..20 {
         let seed = first + k;
-        let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(104_729));
+        let mut rng = pair_stream(seed);
         let mut sim = task.start(seed)?;
         let start = drag_within(0.12, &mut rng);
         start.play(&name, &mut sim, MAX_START_STEPS)?;
@@ -623,4 +623,9 @@ fn random_pair(task: &NotebookTask, name: String, first: u64) -> Result<TestPair
         name,
         problem: "no candidate in 20 passed the success checks at the authored distances".into(),
     })
+}
+
+/// The stream a generated pair's scripts and placements are drawn from, for its seed.
+fn pair_stream(seed: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed.wrapping_mul(104_729))
 }

@@ -43,6 +43,12 @@ pub struct ObstaclePose {
 }
 
 impl TestPair {
+    /// The seed of the pair's episode at run seed `seed` (what `eval --seeds` and the table's
+    /// seeds give): the pair's own seed plus it, so that seed 0 is the pair's own episode.
+    pub fn episode_seed(&self, seed: u64) -> u64 {
+        self.seed.wrapping_add(seed)
+    }
+
     /// Places the pair's obstacles (if it fixes them) in `sim`.
     pub fn place_obstacles(&self, sim: &mut Simulator) -> Result<()> {
         for obstacle in &self.obstacles {
