@@ -6,14 +6,13 @@ use std::fmt::Debug;
 use std::path::Path;
 
 use candle_core::{Device, Tensor};
-use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use subdiff_dataset::Dataset;
 use subdiff_diffusion::check_batch_and_ema;
 use subdiff_nn::checkpoint::{self, Origin};
-use subdiff_nn::{AdamWConfig, NnError, Params, Trainer, Training};
+use subdiff_nn::{AdamWConfig, NnError, Params, Trainer, Training, step_stream};
 
 use crate::error::{BaselineError, Result};
 use crate::shared::Normalizers;
@@ -201,8 +200,7 @@ impl<'a, M: Learned> Trainer for BaselineTrainer<'a, M> {
     }
 
     fn step(&mut self) -> Result<f32> {
-        let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed);
-        rng.set_stream(self.training.steps() + 1);
+        let mut rng = step_stream(self.config.seed, self.training.steps() + 1);
         let loss = self
             .model
             .loss(self.dataset, &self.ids, self.config.batch_size, &mut rng)?;

@@ -6,12 +6,11 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 use candle_core::{Device, Tensor};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::RngExt;
 use serde::{Deserialize, Serialize};
 use subdiff_dataset::Dataset;
 use subdiff_nn::checkpoint::{self, Origin};
-use subdiff_nn::{AdamWConfig, NnError, Normalizer, Params, Trainer, Training};
+use subdiff_nn::{AdamWConfig, NnError, Normalizer, Params, Trainer, Training, step_stream};
 
 use crate::data::{LevelBatch, level_batch};
 use crate::error::{DiffusionError, Result};
@@ -298,8 +297,7 @@ impl<'a> Trainer for DiffusionTrainer<'a> {
     }
 
     fn step(&mut self) -> Result<f32> {
-        let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed);
-        rng.set_stream(self.training.steps() + 1);
+        let mut rng = step_stream(self.config.seed, self.training.steps() + 1);
         let batch = level_batch(
             &self.model,
             self.dataset,

@@ -175,9 +175,7 @@ impl AdamW {
             for (suffix, slot) in [("m", &mut moments.m), ("v", &mut moments.v)] {
                 let key = format!("{name}.{suffix}");
                 let saved = tensors.get(&key).ok_or_else(|| NnError::missing(&key))?;
-                if let Some(err) = NnError::shape(&key, saved.dims(), &moments.shape) {
-                    return Err(err);
-                }
+                NnError::check_shape(&key, saved.dims(), &moments.shape)?;
                 *slot = saved
                     .flatten_all()
                     .and_then(|t| t.to_dtype(candle_core::DType::F32))

@@ -57,9 +57,7 @@ impl Ema {
         for (name, average) in self.averages.iter_mut() {
             let key = format!("ema.{name}");
             let saved = tensors.get(&key).ok_or_else(|| NnError::missing(&key))?;
-            if let Some(err) = NnError::shape(&key, saved.dims(), average.dims()) {
-                return Err(err);
-            }
+            NnError::check_shape(&key, saved.dims(), average.dims())?;
             *average = saved.clone();
         }
         Ok(())

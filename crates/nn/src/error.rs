@@ -81,9 +81,12 @@ impl NnError {
         }
     }
 
-    /// The tensor `name` is there as `found`, not of shape `expected`; `None` if it is.
-    pub fn shape(name: &str, found: &[usize], expected: &[usize]) -> Option<Self> {
-        (found != expected).then(|| Self::Saved {
+    /// Refuses the tensor `name`, there as `found`, unless it has shape `expected`.
+    pub fn check_shape(name: &str, found: &[usize], expected: &[usize]) -> Result<()> {
+        if found == expected {
+            return Ok(());
+        }
+        Err(Self::Saved {
             name: name.to_string(),
             problem: SavedProblem::Shape {
                 found: found.to_vec(),

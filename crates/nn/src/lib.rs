@@ -75,5 +75,5 @@ pub use normalizer::Normalizer;
 pub use params::Params;
 pub use pool::group_max;
 pub use simd::KernelLevel;
-pub use trainer::Trainer;
+pub use trainer::{Trainer, step_stream};
 pub use training::Training;

@@ -128,9 +128,7 @@ impl Params {
         for (name, var) in &self.vars {
             let key = format!("{prefix}{name}");
             let saved = tensors.get(&key).ok_or_else(|| NnError::missing(&key))?;
-            if let Some(err) = NnError::shape(&key, saved.dims(), var.as_tensor().dims()) {
-                return Err(err);
-            }
+            NnError::check_shape(&key, saved.dims(), var.as_tensor().dims())?;
             var.set(saved).map_err(|e| NnError::malformed(&key, e))?;
         }
         Ok(())

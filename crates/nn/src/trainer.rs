@@ -4,8 +4,18 @@
 use std::path::{Path, PathBuf};
 
 use candle_core::Device;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 
 use crate::error::NnError;
+
+/// The stream training step `step` (counted from 1) of a run of `seed` draws its batch from:
+/// (seed, step), so that a resumed run continues bit for bit.
+pub fn step_stream(seed: u64, step: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(step);
+    rng
+}
 
 /// A model trained step by step, saved into a checkpoint folder and resumed from it to the
 /// same bits as a run never stopped (step s draws from the stream of (seed, s)).

@@ -6,11 +6,9 @@
 use std::path::Path;
 
 use candle_core::{Device, Tensor};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use subdiff_dataset::Dataset;
 use subdiff_nn::checkpoint::{self, Origin};
-use subdiff_nn::{AdamW, Normalizer, Trainer};
+use subdiff_nn::{AdamW, Normalizer, Trainer, step_stream};
 
 use crate::config::ReachabilityConfig;
 use crate::error::{ReachabilityError, Result};
@@ -102,8 +100,7 @@ impl<'a> Trainer for ReachabilityTrainer<'a> {
 
     fn step(&mut self) -> Result<f32> {
         let config = self.model.config().clone();
-        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-        rng.set_stream(self.optimizer.steps() + 1);
+        let mut rng = step_stream(config.seed, self.optimizer.steps() + 1);
         let batch = training_pairs(
             self.dataset,
             &self.train_ids,
