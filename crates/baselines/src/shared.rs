@@ -51,7 +51,7 @@ impl Normalizers {
 
     /// Fit by their range on the trajectories `ids` of `dataset`.
     pub fn fit(dataset: &Dataset, ids: &[usize]) -> Self {
-        let (d, t) = (dataset.num_keypoints() * 3, dataset.horizon());
+        let (d, t) = (dataset.num_keypoints() * 3, dataset.steps());
         let states = ids
             .iter()
             .flat_map(|&i| (0..=t).map(move |s| dataset.state(i, s)));

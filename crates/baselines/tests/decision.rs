@@ -11,7 +11,7 @@ use subdiff_nn::Trainer;
 
 fn small() -> DecisionTrainConfig {
     let mut config = DecisionTrainConfig::default();
-    config.model.horizon = 16;
+    config.model.plan_length = 16;
     config.model.replan = 4;
     config.model.unet.dim = 16;
     config.model.unet.dim_mults = vec![1, 2];

@@ -11,7 +11,7 @@ use subdiff_nn::Trainer;
 
 fn small() -> PolicyTrainConfig {
     let mut config = PolicyTrainConfig::default();
-    config.model.horizon = 8;
+    config.model.chunk_length = 8;
     config.model.execute = 4;
     config.model.unet.dim = 16;
     config.model.unet.dim_mults = vec![1, 2];

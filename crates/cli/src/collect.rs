@@ -68,7 +68,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
     });
     paths::prepare_output_file(&out, "dataset")?;
     let config = RandomPolicyConfig {
-        horizon: args.steps,
+        steps: args.steps,
         turn_fraction: args.turns,
         ..RandomPolicyConfig::default()
     };
@@ -116,7 +116,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         "wrote {}: {} trajectories x {} steps in {seconds:.1} s ({:.1} trajectories/s, {} threads)",
         out.display(),
         dataset.len(),
-        dataset.horizon(),
+        dataset.steps(),
         dataset.len() as f64 / seconds,
         rayon::current_num_threads()
     );
@@ -134,7 +134,7 @@ fn print_coverage(set: &TestSet, dataset: &Dataset) {
     }
     if dataset.meta().task == "notebook" {
         let closes = |i: usize| {
-            let states: Vec<Vec<f64>> = (0..=dataset.horizon())
+            let states: Vec<Vec<f64>> = (0..=dataset.steps())
                 .map(|t| dataset.state(i, t).iter().map(|&v| f64::from(v)).collect())
                 .collect();
             closes_on_table(states.iter().map(Vec::as_slice))

@@ -14,7 +14,7 @@ use subdiff_dataset::Dataset;
 use subdiff_diffusion::SubgoalDiffuser;
 use subdiff_dynamics::Simulator;
 use subdiff_planner::{
-    DiffuserSampler, GeneratorConfig, LevelSampler, QualityRow, Resolution, Selection,
+    DiffuserSampler, GeneratorConfig, LevelSampler, Method, QualityRow, Resolution, Selection,
     ShapeReference, StraightLine, SubgoalGenerator, chain_quality, truncations,
 };
 use subdiff_reachability::{ReachabilityModel, split};
@@ -23,7 +23,7 @@ use subdiff_tasks::task_by_name;
 use crate::collect::default_dataset;
 use crate::paths;
 use crate::train::default_run;
-use subdiff_experiment::provenance;
+use subdiff_experiment::{provenance, variant};
 
 /// Options of `subdiff sample`.
 #[derive(clap::Args)]
@@ -132,7 +132,8 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         ..GeneratorConfig::default()
     };
     let sampler = config.sampler();
-    let horizon = reach.config().horizon;
+    // H from the task's planner config (at a fixed level, no d̂ decides anything).
+    let horizon = variant::chosen_config(task.name(), Method::SubgoalDiffuser, None)?.horizon();
     let generator = |sampler: Box<dyn LevelSampler>| {
         SubgoalGenerator::new(sampler, reach.clone(), config.clone(), horizon)
     };

@@ -14,7 +14,7 @@ use subdiff_baselines::{
 use subdiff_dataset::Dataset;
 use subdiff_diffusion::DiffusionTrainer;
 use subdiff_experiment::training::{self, Scene, Trained};
-use subdiff_experiment::{provenance, runs};
+use subdiff_experiment::{provenance, runs, variant};
 use subdiff_nn::Trainer;
 use subdiff_planner::Method;
 use subdiff_reachability::{ReachabilityTrainer, evaluate, split};
@@ -145,9 +145,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     );
     let budget = ReachabilityTrainer::budget(&config.reachability);
     run.train("reachability", &mut trainer, &reachability_dir, budget)?;
+    // H, the threshold of d̂ < H, as the task's planner config has it.
+    let horizon = variant::chosen_config(task.name(), Method::SubgoalDiffuser, None)?.horizon();
     say!("validation of the soft-minimum temperature α (held-out pairs):");
     for alpha in [1.0, 2.0, 4.0, 8.0, 16.0] {
-        let e = evaluate(&trainer.model().with_temperature(alpha), &dataset, 4000, 1)?;
+        let model = trainer.model().with_temperature(alpha);
+        let e = evaluate(&model, &dataset, 4000, horizon, 1)?;
         say!(
             "  α = {alpha:>4}: MAE {:5.2} steps ({:3.0}% better than a constant), precision {:.2}, recall {:.2}",
             e.mae,
@@ -156,7 +159,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             e.recall
         );
     }
-    let e = evaluate(trainer.model(), &dataset, 4000, 1)?;
+    let e = evaluate(trainer.model(), &dataset, 4000, horizon, 1)?;
     say!(
         "with the configured α = {}: held-out pairs under {} steps apart ({}): MAE {:.2} steps vs {:.2} for the best constant ({:.0}% better; target 30%)",
         config.reachability.temperature,
@@ -167,8 +170,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         100.0 * e.improvement()
     );
     say!(
-        "reachable (d̂ < {}): precision {:.2}, recall {:.2} (target 0.8 each)",
-        config.reachability.horizon,
+        "reachable (d̂ < H = {horizon}, the planner config's): precision {:.2}, recall {:.2} (target 0.8 each)",
         e.precision,
         e.recall
     );

@@ -27,7 +27,7 @@ pub struct Trajectory {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dataset {
     pub(crate) meta: DatasetMeta,
-    pub(crate) horizon: usize,
+    pub(crate) steps: usize,
     pub(crate) max_obstacles: usize,
     pub(crate) ids: Vec<i64>,
     pub(crate) keypoints: Vec<f32>,
@@ -38,18 +38,18 @@ pub struct Dataset {
 }
 
 impl Dataset {
-    /// An empty dataset of trajectories of `horizon` (T) steps with up to `max_obstacles` (B)
-    /// obstacles each; K is the number of keypoint names.
-    pub fn new(meta: DatasetMeta, horizon: usize, max_obstacles: usize) -> Result<Self> {
+    /// An empty dataset of trajectories of `steps` (T) control steps with up to
+    /// `max_obstacles` (B) obstacles each; K is the number of keypoint names.
+    pub fn new(meta: DatasetMeta, steps: usize, max_obstacles: usize) -> Result<Self> {
         meta.validate().map_err(DatasetError::Invalid)?;
-        if horizon == 0 {
+        if steps == 0 {
             return Err(DatasetError::Invalid(
-                "the horizon must be at least one step".into(),
+                "a trajectory must be at least one step long".into(),
             ));
         }
         Ok(Self {
             meta,
-            horizon,
+            steps,
             max_obstacles,
             ids: Vec::new(),
             keypoints: Vec::new(),
@@ -62,7 +62,7 @@ impl Dataset {
 
     /// Appends a trajectory after checking its shapes, finiteness and obstacles.
     pub fn push(&mut self, trajectory: &Trajectory) -> Result<()> {
-        let (t, k) = (self.horizon, self.num_keypoints());
+        let (t, k) = (self.steps, self.num_keypoints());
         let invalid = |problem: String| {
             DatasetError::Invalid(format!("trajectory {}: {problem}", trajectory.id))
         };
@@ -126,8 +126,8 @@ impl Dataset {
     }
 
     /// T, the control steps per trajectory (states 0…T).
-    pub fn horizon(&self) -> usize {
-        self.horizon
+    pub fn steps(&self) -> usize {
+        self.steps
     }
 
     /// K, the keypoints per state.
@@ -147,7 +147,7 @@ impl Dataset {
 
     /// Keypoints of trajectory `i`, `[T+1, K, 3]`.
     pub fn keypoints(&self, i: usize) -> &[f32] {
-        let len = (self.horizon + 1) * self.num_keypoints() * 3;
+        let len = (self.steps + 1) * self.num_keypoints() * 3;
         &self.keypoints[i * len..(i + 1) * len]
     }
 
@@ -159,13 +159,13 @@ impl Dataset {
 
     /// Gripper positions of trajectory `i`, `[T+1, 3]`.
     pub fn gripper(&self, i: usize) -> &[f32] {
-        let len = (self.horizon + 1) * 3;
+        let len = (self.steps + 1) * 3;
         &self.gripper[i * len..(i + 1) * len]
     }
 
     /// Actions of trajectory `i`, `[T, 3]`.
     pub fn actions(&self, i: usize) -> &[f32] {
-        let len = self.horizon * 3;
+        let len = self.steps * 3;
         &self.actions[i * len..(i + 1) * len]
     }
 

@@ -17,7 +17,7 @@ impl Dataset {
         let path = path.as_ref();
         let (n, t, k, b) = (
             self.len(),
-            self.horizon,
+            self.steps,
             self.num_keypoints(),
             self.max_obstacles,
         );

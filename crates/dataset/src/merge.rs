@@ -15,7 +15,7 @@ impl Dataset {
         for part in parts {
             let mut differences = merged.meta.differences(&part.meta);
             for (name, ours, theirs) in [
-                ("horizon", merged.horizon, part.horizon),
+                ("steps", merged.steps, part.steps),
                 ("max_obstacles", merged.max_obstacles, part.max_obstacles),
             ] {
                 if ours != theirs {
@@ -55,7 +55,7 @@ impl Dataset {
                 .flat_map(|&i| data[i * len..(i + 1) * len].iter().copied())
                 .collect()
         };
-        let (t, k, b) = (self.horizon, self.num_keypoints(), self.max_obstacles);
+        let (t, k, b) = (self.steps, self.num_keypoints(), self.max_obstacles);
         self.keypoints = gather(&self.keypoints, (t + 1) * k * 3);
         self.gripper = gather(&self.gripper, (t + 1) * 3);
         self.actions = gather(&self.actions, t * 3);

@@ -46,10 +46,10 @@ pub fn level_batch(
     let hierarchy = &model.config().hierarchy;
     let level = rng.random_range(1..hierarchy.len());
     let (m, m_prev) = (hierarchy[level], hierarchy[level - 1]);
-    let horizon = dataset.horizon();
-    if horizon + 1 < m || ids.is_empty() {
+    let t_max = dataset.steps();
+    if t_max + 1 < m || ids.is_empty() {
         return Err(DiffusionError::Shape(format!(
-            "trajectories of {horizon} steps cannot hold chains of {m} states"
+            "trajectories of {t_max} steps cannot hold chains of {m} states"
         )));
     }
     let d = dataset.num_keypoints() * 3;
@@ -62,8 +62,8 @@ pub fn level_batch(
     for _ in 0..size {
         let i = ids[rng.random_range(0..ids.len())];
         trajectories.push(i);
-        let start = rng.random_range(0..=horizon + 1 - m);
-        let end = rng.random_range(start + m - 1..=horizon);
+        let start = rng.random_range(0..=t_max + 1 - m);
+        let end = rng.random_range(start + m - 1..=t_max);
         starts.push(start);
         for t in even_indices(start, end, m) {
             target.extend_from_slice(dataset.state(i, t));

@@ -157,10 +157,10 @@ impl<'a> DiffusionTrainer<'a> {
                 dataset.len()
             )));
         }
-        if dataset.horizon() + 1 < finest {
+        if dataset.steps() + 1 < finest {
             return Err(DiffusionError::Config(format!(
                 "trajectories of {} steps cannot hold the finest level's {finest} states",
-                dataset.horizon()
+                dataset.steps()
             )));
         }
         let d = dataset.num_keypoints() * 3;
@@ -172,7 +172,7 @@ impl<'a> DiffusionTrainer<'a> {
         }
         let states = ids
             .iter()
-            .flat_map(|&i| (0..=dataset.horizon()).map(move |t| dataset.state(i, t)));
+            .flat_map(|&i| (0..=dataset.steps()).map(move |t| dataset.state(i, t)));
         let normalizer = match config.model.normalization {
             Normalization::Standard => Normalizer::fit(states, d, 1e-3),
             Normalization::Range => Normalizer::fit_range(states, d, 1e-3),

@@ -19,6 +19,7 @@ use subdiff_diffusion::{
     CloudSpec, GlobalScene, LocalScene, TrainConfig as DiffusionTrainConfig, VolumeSpec,
 };
 use subdiff_nn::Trainer;
+use subdiff_planner::Renamed;
 use subdiff_reachability::ReachabilityConfig;
 use subdiff_tasks::Task;
 
@@ -47,6 +48,21 @@ fn default_checkpoint_every() -> usize {
     500
 }
 
+/// The training config's fields renamed on 2026-12-25, read under their old names too (the
+/// baselines' `horizon`; their checkpoints read it by a serde alias).
+const RENAMED: [Renamed; 2] = [
+    Renamed {
+        table: &["policy", "model"],
+        old: "horizon",
+        new: "chunk_length",
+    },
+    Renamed {
+        table: &["decision", "model"],
+        old: "horizon",
+        new: "plan_length",
+    },
+];
+
 /// The default training config, `assets/configs/default.toml`: every config file is read over
 /// it.
 pub fn default_config() -> PathBuf {
@@ -59,7 +75,23 @@ pub fn default_config() -> PathBuf {
 /// not set is default.toml's; an empty file is exactly default.toml, not the library's
 /// defaults), every value checked.
 pub fn read_config(path: &Path) -> Result<TrainConfig> {
-    let config: TrainConfig = subdiff_planner::read_layers(&[default_config(), path.to_path_buf()])
+    let retired = ReachabilityConfig::RETIRED;
+    let holds_retired = std::fs::read_to_string(path)
+        .ok()
+        .and_then(|text| text.parse::<toml::Table>().ok())
+        .is_some_and(|file| {
+            file.get("reachability")
+                .and_then(|r| r.get(retired))
+                .is_some()
+        });
+    anyhow::ensure!(
+        !holds_retired,
+        "{}: `reachability.{retired}` is no longer read: H, the threshold of d̂ < H, is the \
+         planner config's `mppi.horizon` (delete the line)",
+        path.display()
+    );
+    let layers = [default_config(), path.to_path_buf()];
+    let config: TrainConfig = subdiff_planner::read_renamed_layers(&layers, &RENAMED)
         .context("invalid training config")?;
     anyhow::ensure!(
         config.checkpoint_every >= 1,
@@ -268,7 +300,7 @@ mod tests {
         );
         assert_eq!(quick.reachability.bins, default.reachability.bins);
         assert_eq!((quick.policy.steps, quick.policy.model.unet.dim), (30, 16));
-        assert_eq!(quick.policy.model.horizon, 16);
+        assert_eq!(quick.policy.model.chunk_length, 16);
         assert_eq!(default.policy.optimizer.learning_rate, 1e-4);
 
         // One field deep in a table, with the rest of that table kept.
@@ -290,5 +322,34 @@ mod tests {
             err.contains("typo.toml") && err.contains("batchsize"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn configs_under_the_old_names_read_or_say_what_to_change() {
+        let dir = tempfile::tempdir().unwrap();
+        let default = read_config(&default_config()).unwrap();
+        // The baselines' `horizon` reads as `chunk_length` and `plan_length`.
+        let old = dir.path().join("old.toml");
+        std::fs::write(
+            &old,
+            "[policy.model]\nhorizon = 12\nexecute = 6\n[decision.model]\nhorizon = 40\n",
+        )
+        .unwrap();
+        let old = read_config(&old).unwrap();
+        assert_eq!(
+            (old.policy.model.chunk_length, old.policy.model.execute),
+            (12, 6)
+        );
+        assert_eq!(old.decision.model.plan_length, 40);
+        assert_eq!(old.decision.model.replan, default.decision.model.replan);
+        // The reachability model's copy of H is refused, naming the file and where H is.
+        let copy = dir.path().join("copy.toml");
+        std::fs::write(&copy, "[reachability]\nhorizon = 10.0\n").unwrap();
+        let err = format!("{:#}", read_config(&copy).unwrap_err());
+        assert!(
+            err.contains("copy.toml") && err.contains("reachability.horizon"),
+            "{err}"
+        );
+        assert!(err.contains("mppi.horizon"), "{err}");
     }
 }

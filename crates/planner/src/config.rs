@@ -1,8 +1,10 @@
 //! `PlannerConfig`: every setting of the planners and every switch the ablations need, one
 //! TOML file (`deny_unknown_fields`; a missing field takes its default, the paper's value
-//! where the paper states one).
-
-use std::path::Path;
+//! where the paper states one). A config is checked where it comes in: read from files
+//! (`layers`: the error names the file), or built in code and given to [`Method::planner`],
+//! which checks it once for every part it builds.
+//!
+//! [`Method::planner`]: crate::Method::planner
 
 use serde::{Deserialize, Serialize};
 use subdiff_mppi::{GoalSetConfig, MppiConfig, ReachRule};
@@ -78,17 +80,5 @@ impl PlannerConfig {
             ));
         }
         Ok(())
-    }
-
-    /// Reads and checks a config file.
-    pub fn read(path: &Path) -> Result<Self> {
-        let problem = |problem: String| Error::ConfigFile {
-            path: path.to_path_buf(),
-            problem,
-        };
-        let text = std::fs::read_to_string(path).map_err(|e| problem(e.to_string()))?;
-        let config: Self = toml::from_str(&text).map_err(|e| problem(e.to_string()))?;
-        config.validate().map_err(|e| problem(e.to_string()))?;
-        Ok(config)
     }
 }

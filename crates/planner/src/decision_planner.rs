@@ -1,23 +1,24 @@
 //! `DecisionPlanner`: the Decision Diffuser baseline in closed loop. No MPPI and no
-//! simulation: every `replan` steps the model plans `horizon` states from the observed object
-//! to the goal, and at each step the inverse dynamics gives the action from the observed state
-//! towards the plan's next one; the actions go to the simulator as they are (clamped there like
-//! every command).
+//! simulation: every `replan` steps the model plans `plan_length` states from the observed
+//! object to the goal, and at each step the inverse dynamics gives the action from the observed
+//! state towards the plan's next one; the actions go to the simulator as they are (clamped
+//! there like every command).
 
 use std::sync::Arc;
 use std::time::Instant;
 
 use subdiff_baselines::DecisionDiffuser;
 use subdiff_dynamics::{Observation, PhysicsState};
-use subdiff_tasks::{Episode, Generation, PlanStep, Planner, PlannerError};
+use subdiff_tasks::{Episode, PlanStep, Planner, PlannerError};
 
+use crate::chain::{Generated, to_f32};
 use crate::error::Error;
 use crate::policy_planner::sample_seed;
 
 /// The model, the episode's goal and the plan being followed.
 pub struct DecisionPlanner {
     model: Arc<DecisionDiffuser>,
-    goal: Vec<f32>,
+    goal: Vec<f64>,
     seed: u64,
     plan: Vec<Vec<f32>>,
     planned_at: usize,
@@ -42,7 +43,7 @@ impl Planner for DecisionPlanner {
     }
 
     fn reset(&mut self, episode: &Episode) -> Result<(), PlannerError> {
-        self.goal = episode.goal.iter().map(|&x| x as f32).collect();
+        self.goal.clone_from(&episode.goal);
         self.seed = episode.seed;
         self.plan.clear();
         Ok(())
@@ -55,27 +56,21 @@ impl Planner for DecisionPlanner {
         step: usize,
     ) -> Result<PlanStep, PlannerError> {
         let began = Instant::now();
-        let current: Vec<f32> = observation
-            .stacked_keypoints()
-            .iter()
-            .map(|&x| x as f32)
-            .collect();
+        let current = to_f32(&observation.stacked_keypoints());
         let config = self.model.config();
         let mut generation = None;
         if self.plan.is_empty() || step - self.planned_at >= config.replan {
-            self.plan = self
-                .model
-                .plan(&current, &self.goal, sample_seed(self.seed, step))?;
+            self.plan =
+                self.model
+                    .plan(&current, &to_f32(&self.goal), sample_seed(self.seed, step))?;
             self.planned_at = step;
-            generation = Some(Generation {
-                chain: self.plan[1..]
-                    .iter()
-                    .map(|s| s.iter().map(|&x| f64::from(x)).collect())
-                    .collect(),
+            // One level, no d̂ measured.
+            let planned = Generated {
+                chain: self.plan.clone(),
                 level: 1,
-                max_distance: 0.0,
-                seconds: began.elapsed().as_secs_f64(),
-            });
+                segments: Vec::new(),
+            };
+            generation = Some(planned.generation(&self.goal, began.elapsed().as_secs_f64()));
         }
         let next = (step - self.planned_at + 1).min(self.plan.len() - 1);
         let gripper = observation.gripper.map(|x| x as f32);

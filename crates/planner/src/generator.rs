@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use subdiff_diffusion::{LevelQuery, Sampler, SceneContext, even_positions};
 use subdiff_sdf::Scene;
 
+use crate::chain::Generated;
 use crate::error::{Error, Result};
 use crate::level_sampler::LevelSampler;
 use crate::reach::{Reachability, largest, segment_distances};
@@ -101,6 +102,12 @@ impl GeneratorConfig {
         }
     }
 
+    /// The largest d̂ at which the adaptive loop stops, given H (`horizon`): the config's
+    /// `threshold`, or H.
+    pub fn stop_threshold(&self, horizon: f64) -> f64 {
+        self.threshold.unwrap_or(horizon)
+    }
+
     /// Checks the fields.
     pub fn validate(&self) -> Result<()> {
         if self.chains == 0 {
@@ -122,24 +129,6 @@ impl GeneratorConfig {
     }
 }
 
-/// A generated chain.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Generated {
-    /// The chain, o_cur first and o_G last (the goal alone after o_cur at level 0).
-    pub chain: Vec<Vec<f32>>,
-    /// The level it comes from (0: o_G was within reach).
-    pub level: usize,
-    /// d̂ between its consecutive states, control steps.
-    pub segments: Vec<f64>,
-}
-
-impl Generated {
-    /// The largest d̂ between consecutive states.
-    pub fn largest_distance(&self) -> f64 {
-        largest(&self.segments)
-    }
-}
-
 /// The level loop over a level sampler and a reachability estimate.
 pub struct SubgoalGenerator {
     sampler: Box<dyn LevelSampler>,
@@ -151,7 +140,7 @@ pub struct SubgoalGenerator {
 
 impl SubgoalGenerator {
     /// The loop over `sampler`'s hierarchy, stopping by d̂ < `horizon` (H, control steps) or
-    /// the config's own threshold.
+    /// the config's own threshold; `config` and H are checked.
     pub fn new(
         sampler: Box<dyn LevelSampler>,
         reach: Arc<dyn Reachability>,
@@ -162,12 +151,23 @@ impl SubgoalGenerator {
         if !(horizon.is_finite() && horizon > 0.0) {
             return Err(Error::Config(format!("H must be positive, got {horizon}")));
         }
-        Ok(Self {
+        Ok(Self::checked(sampler, reach, config, horizon))
+    }
+
+    /// [`new`](Self::new) with `config` and H checked already (by
+    /// [`PlannerConfig::validate`](crate::PlannerConfig::validate)).
+    pub(crate) fn checked(
+        sampler: Box<dyn LevelSampler>,
+        reach: Arc<dyn Reachability>,
+        config: GeneratorConfig,
+        horizon: f64,
+    ) -> Self {
+        Self {
             sampler,
             reach,
-            threshold: config.threshold.unwrap_or(horizon),
+            threshold: config.stop_threshold(horizon),
             config,
-        })
+        }
     }
 
     /// The configuration.

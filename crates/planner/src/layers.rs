@@ -13,12 +13,67 @@ use crate::method::Method;
 /// any other value replaces, and a field no file sets is the library's default. A file that
 /// cannot be read or parsed is named in the error; an invalid result is named by the last file.
 pub fn read_layers<T: DeserializeOwned>(layers: &[PathBuf]) -> Result<T> {
+    read_renamed_layers(layers, &[])
+}
+
+/// A field that configs written before a rename name differently: in the table at `table`
+/// (a path of keys from the top), `old` is read as `new`.
+#[derive(Debug, Clone, Copy)]
+pub struct Renamed {
+    /// The table holding the field.
+    pub table: &'static [&'static str],
+    /// Its old name.
+    pub old: &'static str,
+    /// Its name now.
+    pub new: &'static str,
+}
+
+impl Renamed {
+    /// Moves the old key of one file's `config` to the new one; refuses a file that sets both.
+    fn apply(&self, config: &mut toml::Table) -> std::result::Result<(), String> {
+        let mut table = config;
+        for key in self.table {
+            match table.get_mut(*key) {
+                Some(toml::Value::Table(inner)) => table = inner,
+                _ => return Ok(()),
+            }
+        }
+        let Some(value) = table.remove(self.old) else {
+            return Ok(());
+        };
+        if table.contains_key(self.new) {
+            let at = self.table.join(".");
+            return Err(format!(
+                "`{at}.{}` and `{at}.{}` set one field (`{}` is its old name): keep `{}`",
+                self.old, self.new, self.old, self.new
+            ));
+        }
+        table.insert(self.new.to_string(), value);
+        Ok(())
+    }
+}
+
+/// [`read_layers`], each file's fields under an old name of `renamed` read as the new one
+/// before the files merge (so that an old file over a new base sets the field it meant).
+pub fn read_renamed_layers<T: DeserializeOwned>(
+    layers: &[PathBuf],
+    renamed: &[Renamed],
+) -> Result<T> {
     let Some(top) = layers.last() else {
         return Err(Error::Config("no config file to read".into()));
     };
     let mut config = toml::Table::new();
     for layer in layers {
-        overlay(&mut config, table(layer)?);
+        let mut file = table(layer)?;
+        for rename in renamed {
+            rename
+                .apply(&mut file)
+                .map_err(|problem| Error::ConfigFile {
+                    path: layer.clone(),
+                    problem,
+                })?;
+        }
+        overlay(&mut config, file);
     }
     config
         .try_into()
@@ -37,6 +92,13 @@ pub fn chosen_config_files(task: &str, method: Method) -> Vec<PathBuf> {
     let mut files = vec![configs.join("planner.toml")];
     files.extend((method == Method::SubgoalDiffuser && own.exists()).then_some(own));
     files
+}
+
+impl PlannerConfig {
+    /// Reads and checks the config file at `path`.
+    pub fn read(path: &Path) -> Result<Self> {
+        read_planner_layers(&[path.to_path_buf()])
+    }
 }
 
 /// The planner config of `layers` ([`read_layers`]), validated.
@@ -112,5 +174,36 @@ mod tests {
         let bad = write("bad.toml", "[mppi]\nhorizon = \"long\"\n");
         let err = read_planner_layers(&[base, bad]).unwrap_err().to_string();
         assert!(err.contains("bad.toml"), "{err}");
+    }
+
+    #[test]
+    fn a_renamed_field_reads_under_its_old_name_over_a_base_with_the_new_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let write = |name: &str, text: &str| {
+            let path = dir.path().join(name);
+            std::fs::write(&path, text).unwrap();
+            path
+        };
+        let renamed = [Renamed {
+            table: &["mppi"],
+            old: "steps_ahead",
+            new: "horizon",
+        }];
+        let base = write("base.toml", "[mppi]\nhorizon = 12\n");
+        let old = write("old.toml", "[mppi]\nsteps_ahead = 7\n");
+        let config: PlannerConfig =
+            read_renamed_layers(&[base.clone(), old.clone()], &renamed).unwrap();
+        assert_eq!(config.mppi.horizon, 7);
+        // Without the rename, the old name is an unknown field.
+        assert!(read_layers::<PlannerConfig>(&[base.clone(), old]).is_err());
+        // One file with both names is refused, by name.
+        let both = write("both.toml", "[mppi]\nsteps_ahead = 7\nhorizon = 8\n");
+        let err = read_renamed_layers::<PlannerConfig>(&[base, both], &renamed)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("both.toml") && err.contains("mppi.steps_ahead"),
+            "{err}"
+        );
     }
 }

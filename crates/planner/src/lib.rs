@@ -44,6 +44,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod chain;
 mod config;
 mod decision_planner;
 mod error;
@@ -64,11 +65,14 @@ mod stream;
 mod subgoal_planner;
 mod tracker;
 
+pub use chain::Generated;
 pub use config::PlannerConfig;
 pub use decision_planner::DecisionPlanner;
 pub use error::{Error, Result};
-pub use generator::{Generated, GeneratorConfig, Selection, SubgoalGenerator};
-pub use layers::{chosen_config_files, read_layers, read_planner_layers};
+pub use generator::{GeneratorConfig, Selection, SubgoalGenerator};
+pub use layers::{
+    Renamed, chosen_config_files, read_layers, read_planner_layers, read_renamed_layers,
+};
 pub use level_sampler::{DiffuserSampler, LevelSampler, StraightLine};
 pub use method::{Method, Models};
 pub use mppi_planner::MppiPlanner;

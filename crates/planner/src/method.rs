@@ -92,7 +92,8 @@ impl Method {
         }
     }
 
-    /// The planner for `model`, on `threads` rollout workers (0: one per core).
+    /// The planner for `model`, on `threads` rollout workers (0: one per core); `config` is
+    /// checked here, once, for every part built from it.
     pub fn planner(
         self,
         model: &Model,
@@ -134,7 +135,7 @@ impl Method {
                     reach,
                     config.generator.sampler(),
                     config.generator.resolution,
-                    config.generator.threshold.unwrap_or(config.horizon()),
+                    config.generator.stop_threshold(config.horizon()),
                 )?)
             }
             _ => {
@@ -150,12 +151,12 @@ impl Method {
                         |d| d.config().hierarchy.clone(),
                     ))),
                 };
-                let generator = SubgoalGenerator::new(
+                let generator = SubgoalGenerator::checked(
                     sampler,
                     reach,
                     config.generator.clone(),
                     config.horizon(),
-                )?;
+                );
                 Box::new(GeneratorSource::new(generator, config.stall_progress))
             }
         };

@@ -39,8 +39,8 @@ pub fn truncations(
     min_steps: usize,
     seed: u64,
 ) -> Vec<Truncation> {
-    let horizon = dataset.horizon();
-    let min_steps = min_steps.min(horizon);
+    let t_max = dataset.steps();
+    let min_steps = min_steps.min(t_max);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     if ids.is_empty() {
         return Vec::new();
@@ -48,8 +48,8 @@ pub fn truncations(
     (0..count)
         .map(|_| {
             let trajectory = ids[rng.random_range(0..ids.len())];
-            let steps = rng.random_range(min_steps..=horizon);
-            let start = rng.random_range(0..=horizon - steps);
+            let steps = rng.random_range(min_steps..=t_max);
+            let start = rng.random_range(0..=t_max - steps);
             Truncation {
                 trajectory,
                 start,

@@ -18,10 +18,11 @@ use std::time::Instant;
 use subdiff_diffusion::{LevelQuery, Sampler, SceneContext, SubgoalDiffuser, even_positions};
 use subdiff_tasks::{Episode, Generation};
 
+use crate::chain::{Generated, to_f32};
 use crate::error::{Error, Result};
 use crate::reach::{Reachability, largest, segment_distances};
 use crate::resolution::Resolution;
-use crate::source::{SubgoalSource, to_f32};
+use crate::source::SubgoalSource;
 use crate::stream::stream;
 
 /// Chains over the episode's time from a diffuser trained with a history.
@@ -149,18 +150,11 @@ impl SubgoalSource for RecedingHorizon {
                 break;
             }
         }
-        ahead.remove(0);
-        let mut chain: Vec<Vec<f64>> = ahead
-            .iter()
-            .map(|s| s.iter().map(|&v| f64::from(v)).collect())
-            .collect();
-        // The goal exactly, not its round trip through f32.
-        *chain.last_mut().expect("the goal") = self.goal.clone();
-        Ok(Generation {
-            chain,
+        let generated = Generated {
+            chain: ahead,
             level,
-            max_distance: largest(&segments),
-            seconds: began.elapsed().as_secs_f64(),
-        })
+            segments,
+        };
+        Ok(generated.generation(&self.goal, began.elapsed().as_secs_f64()))
     }
 }

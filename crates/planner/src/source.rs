@@ -8,6 +8,7 @@ use subdiff_diffusion::{SceneContext, even_indices};
 use subdiff_mppi::stacked_distance;
 use subdiff_tasks::{Episode, Generation};
 
+use crate::chain::to_f32;
 use crate::error::{Error, Result};
 use crate::generator::SubgoalGenerator;
 
@@ -113,18 +114,7 @@ impl SubgoalSource for GeneratorSource {
         if self.generator.config().warm_start {
             self.last_chain.clone_from(&generated.chain);
         }
-        let mut chain: Vec<Vec<f64>> = generated.chain[1..]
-            .iter()
-            .map(|s| s.iter().map(|&v| f64::from(v)).collect())
-            .collect();
-        // The goal exactly, not its round trip through f32.
-        *chain.last_mut().expect("the goal") = self.goal.clone();
-        Ok(Generation {
-            max_distance: generated.largest_distance(),
-            level: generated.level,
-            chain,
-            seconds: began.elapsed().as_secs_f64(),
-        })
+        Ok(generated.generation(&self.goal, began.elapsed().as_secs_f64()))
     }
 }
 
@@ -191,8 +181,4 @@ impl SubgoalSource for Oracle {
             seconds: began.elapsed().as_secs_f64(),
         })
     }
-}
-
-pub(crate) fn to_f32(state: &[f64]) -> Vec<f32> {
-    state.iter().map(|&v| v as f32).collect()
 }

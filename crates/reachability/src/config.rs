@@ -34,8 +34,6 @@ pub struct ReachabilityConfig {
     pub optimizer: AdamWConfig,
     /// Every `holdout_every`-th trajectory (by index) is held out for evaluation.
     pub holdout_every: usize,
-    /// The MPC horizon H of the reachable decision d̂ < H, steps (paper: 10).
-    pub horizon: f64,
     /// Seed of the initialisation and of the training pairs.
     pub seed: u64,
 }
@@ -53,13 +51,24 @@ impl Default for ReachabilityConfig {
             steps: 4000,
             optimizer: AdamWConfig::default(),
             holdout_every: 10,
-            horizon: 10.0,
             seed: 0,
         }
     }
 }
 
 impl ReachabilityConfig {
+    /// The field that configs and checkpoints saved before 2026-12-25 hold and this config no
+    /// longer has: `horizon`, a copy of H, the threshold of d̂ < H, which comes from the planner
+    /// config alone (`mppi.horizon`). The model never read it.
+    pub const RETIRED: &str = "horizon";
+
+    /// The config saved in a checkpoint: its fields, the [retired](Self::RETIRED) one dropped.
+    pub fn from_saved(saved: &toml::Table) -> Result<Self, toml::de::Error> {
+        let mut table = saved.clone();
+        table.remove(Self::RETIRED);
+        table.try_into()
+    }
+
     /// The largest sizes accepted (bins, hidden width, layers, pairs per step): far past any
     /// model this runs, short of an allocation that would end the process.
     pub const MAX_SIZES: (usize, usize, usize, usize) = (10_000, 16_384, 64, 1 << 20);
@@ -105,14 +114,30 @@ impl ReachabilityConfig {
                 "holdout_every must be at least 2".into(),
             ));
         }
-        if !(self.horizon.is_finite() && self.horizon > 0.0) {
-            return Err(ReachabilityError::Config(format!(
-                "horizon must be positive, got {}",
-                self.horizon
-            )));
-        }
         self.optimizer
             .validate()
             .map_err(|e| ReachabilityError::Config(e.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_checkpoints_retired_copy_of_h_is_dropped_and_nothing_else_is() {
+        let mut saved = toml::Table::try_from(ReachabilityConfig::default()).unwrap();
+        assert!(!saved.contains_key(ReachabilityConfig::RETIRED));
+        saved.insert(ReachabilityConfig::RETIRED.into(), toml::Value::Float(10.0));
+        assert_eq!(
+            ReachabilityConfig::from_saved(&saved).unwrap(),
+            ReachabilityConfig::default()
+        );
+        // Any other unknown field is still refused by name.
+        saved.insert("hiden".into(), toml::Value::Integer(3));
+        let err = ReachabilityConfig::from_saved(&saved)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("hiden"), "{err}");
     }
 }

@@ -43,21 +43,28 @@ impl Evaluation {
 }
 
 /// Evaluates `model` on `count` pairs of the held-out trajectories of `dataset`, and on up to
-/// `count` far pairs of them.
+/// `count` far pairs of them; `horizon` is H, the threshold of the decision d̂ < H (the
+/// planner config's MPC horizon).
 pub fn evaluate(
     model: &ReachabilityModel,
     dataset: &Dataset,
     count: usize,
+    horizon: f64,
     seed: u64,
 ) -> Result<Evaluation> {
+    if !(horizon.is_finite() && horizon > 0.0) {
+        return Err(ReachabilityError::Config(format!(
+            "H must be positive, got {horizon}"
+        )));
+    }
     let config = model.config();
     let ids = split(dataset, config.holdout_every, true);
-    if ids.is_empty() || dataset.horizon() < 1 {
+    if ids.is_empty() || dataset.steps() < 1 {
         return Err(ReachabilityError::Mismatch(format!(
             "the dataset has {} trajectories of {} steps: evaluation needs at least 2 (one \
              held out) of at least 1 step",
             dataset.len(),
-            dataset.horizon()
+            dataset.steps()
         )));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -76,7 +83,7 @@ pub fn evaluate(
     let constant_mae = truth.iter().map(|t| (t - median).abs()).sum::<f64>() / truth.len() as f64;
     let (mut tp, mut fp, mut fn_) = (0usize, 0usize, 0usize);
     for (p, t) in predicted.iter().zip(&truth) {
-        match (f64::from(*p) < config.horizon, *t < config.horizon) {
+        match (f64::from(*p) < horizon, *t < horizon) {
             (true, true) => tp += 1,
             (true, false) => fp += 1,
             (false, true) => fn_ += 1,
@@ -91,10 +98,7 @@ pub fn evaluate(
         distances.into_iter().map(f64::from).collect()
     };
     let far_count = far_distances.len() as f64;
-    let reachable = far_distances
-        .iter()
-        .filter(|&&d| d < config.horizon)
-        .count();
+    let reachable = far_distances.iter().filter(|&&d| d < horizon).count();
     Ok(Evaluation {
         pairs: truth.len(),
         mae,

@@ -92,7 +92,8 @@ impl ReachabilityModel {
         let mismatch = |p: &dyn std::fmt::Display| {
             ReachabilityError::Mismatch(format!("{}: {p}", dir.display()))
         };
-        let config: ReachabilityConfig = saved.config_as().map_err(|e| mismatch(&e))?;
+        let config = ReachabilityConfig::from_saved(&saved.config)
+            .map_err(|e| mismatch(&format!("config: {e}")))?;
         config.validate().map_err(|p| mismatch(&p))?;
         let normalizer = Normalizer::from_named(&saved.tensors).map_err(|e| mismatch(&e))?;
         // No more parameters than the checkpoint holds: a corrupt width fails here, unallocated.

@@ -45,20 +45,20 @@ pub fn training_pairs(
     negative_fraction: f64,
     rng: &mut ChaCha8Rng,
 ) -> PairBatch {
-    let horizon = dataset.horizon();
+    let t_max = dataset.steps();
     let mut batch = PairBatch::default();
     for _ in 0..count {
         let i = ids[rng.random_range(0..ids.len())];
-        let t = rng.random_range(0..horizon);
+        let t = rng.random_range(0..t_max);
         batch.a.extend_from_slice(dataset.state(i, t));
         if ids.len() > 1 && rng.random_bool(negative_fraction) {
             let other = another(ids, i, rng);
             batch
                 .b
-                .extend_from_slice(dataset.state(other, rng.random_range(0..=horizon)));
+                .extend_from_slice(dataset.state(other, rng.random_range(0..=t_max)));
             batch.labels.push(bins as u32 - 1);
         } else {
-            let gap = rng.random_range(1..=max_gap.min(horizon - t));
+            let gap = rng.random_range(1..=max_gap.min(t_max - t));
             batch.b.extend_from_slice(dataset.state(i, t + gap));
             batch.labels.push((gap.min(bins) - 1) as u32);
         }
@@ -75,12 +75,12 @@ pub fn evaluation_pairs(
     bins: usize,
     rng: &mut ChaCha8Rng,
 ) -> PairBatch {
-    let horizon = dataset.horizon();
+    let t_max = dataset.steps();
     let mut batch = PairBatch::default();
     for _ in 0..count {
         let i = ids[rng.random_range(0..ids.len())];
-        let gap = rng.random_range(1..bins.min(horizon + 1));
-        let t = rng.random_range(0..=horizon - gap);
+        let gap = rng.random_range(1..bins.min(t_max + 1));
+        let t = rng.random_range(0..=t_max - gap);
         batch.a.extend_from_slice(dataset.state(i, t));
         batch.b.extend_from_slice(dataset.state(i, t + gap));
         batch.labels.push(gap as u32);
@@ -99,19 +99,19 @@ pub fn far_pairs(
     bins: usize,
     rng: &mut ChaCha8Rng,
 ) -> PairBatch {
-    let horizon = dataset.horizon();
-    let (later, across) = (horizon >= bins, ids.len() > 1);
+    let t_max = dataset.steps();
+    let (later, across) = (t_max >= bins, ids.len() > 1);
     let mut batch = PairBatch::default();
     for n in 0..count {
         let i = ids[rng.random_range(0..ids.len())];
         let (j, t, u) = if later && (n % 2 == 0 || !across) {
-            let t = rng.random_range(0..=horizon - bins);
-            (i, t, rng.random_range(t + bins..=horizon))
+            let t = rng.random_range(0..=t_max - bins);
+            (i, t, rng.random_range(t + bins..=t_max))
         } else if across {
             (
                 another(ids, i, rng),
-                rng.random_range(0..=horizon),
-                rng.random_range(0..=horizon),
+                rng.random_range(0..=t_max),
+                rng.random_range(0..=t_max),
             )
         } else {
             break;

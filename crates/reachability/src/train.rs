@@ -29,12 +29,12 @@ impl<'a> ReachabilityTrainer<'a> {
     /// A fresh model with its normaliser fit on the training trajectories of `dataset`.
     pub fn new(config: &ReachabilityConfig, dataset: &'a Dataset, device: &Device) -> Result<Self> {
         config.validate()?;
-        if dataset.len() < 2 || dataset.horizon() < 2 {
+        if dataset.len() < 2 || dataset.steps() < 2 {
             return Err(ReachabilityError::Mismatch(format!(
                 "the dataset has {} trajectories of {} steps: training needs at least 2 of at \
                  least 2 steps (one trajectory is held out for evaluation)",
                 dataset.len(),
-                dataset.horizon()
+                dataset.steps()
             )));
         }
         // With holdout_every ≥ 2 (validated), at least one trajectory is left to train on.
@@ -42,7 +42,7 @@ impl<'a> ReachabilityTrainer<'a> {
         let dim = dataset.num_keypoints() * 3;
         let states = train_ids
             .iter()
-            .flat_map(|&i| (0..=dataset.horizon()).map(move |t| dataset.state(i, t)));
+            .flat_map(|&i| (0..=dataset.steps()).map(move |t| dataset.state(i, t)));
         let normalizer = Normalizer::fit(states, dim, 1e-3);
         let model = ReachabilityModel::new(config, normalizer, device)?;
         let optimizer = AdamW::new(config.optimizer.clone(), model.params())?;

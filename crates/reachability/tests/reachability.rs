@@ -24,8 +24,8 @@ fn line_dataset_of(count: u64) -> Dataset {
         model: None,
         policy: None,
     };
-    let horizon = 60;
-    let mut dataset = Dataset::new(meta, horizon, 0).unwrap();
+    let steps = 60;
+    let mut dataset = Dataset::new(meta, steps, 0).unwrap();
     for id in 0..count {
         // Each trajectory starts elsewhere and moves 1 cm a step along its own direction.
         let angle = id as f64 * 0.7;
@@ -34,7 +34,7 @@ fn line_dataset_of(count: u64) -> Dataset {
             0.3 * (id as f64 * 0.9).cos(),
             0.0,
         ];
-        let keypoints = (0..=horizon)
+        let keypoints = (0..=steps)
             .flat_map(|t| {
                 [
                     start[0] + 0.01 * t as f64 * angle.cos(),
@@ -43,8 +43,8 @@ fn line_dataset_of(count: u64) -> Dataset {
                 ]
             })
             .collect();
-        let gripper = vec![0.0; (horizon + 1) * 3];
-        let actions = vec![0.0; horizon * 3];
+        let gripper = vec![0.0; (steps + 1) * 3];
+        let actions = vec![0.0; steps * 3];
         dataset
             .push(&Trajectory {
                 id,
@@ -103,7 +103,7 @@ fn negatives_from_other_trajectories_teach_that_unrelated_states_are_far() {
     for _ in 0..400 {
         trainer.step().unwrap();
     }
-    let e = evaluate(trainer.model(), &dataset, 1000, 3).unwrap();
+    let e = evaluate(trainer.model(), &dataset, 1000, 10.0, 3).unwrap();
     assert_eq!(e.far_pairs, 1000, "{e:?}");
     assert!(e.far_reachable < 0.1 && e.far_mean > 20.0, "{e:?}");
     // Near pairs' travel times are still learnt.
@@ -115,21 +115,28 @@ fn training_learns_the_travel_time_of_a_known_motion() {
     let dataset = line_dataset();
     let device = Device::Cpu;
     let mut trainer = ReachabilityTrainer::new(&config(400), &dataset, &device).unwrap();
-    let before = evaluate(trainer.model(), &dataset, 1000, 3).unwrap();
+    let before = evaluate(trainer.model(), &dataset, 1000, 10.0, 3).unwrap();
     let first: f32 = (0..20).map(|_| trainer.step().unwrap()).sum::<f32>() / 20.0;
     for _ in 20..380 {
         trainer.step().unwrap();
     }
     let last: f32 = (0..20).map(|_| trainer.step().unwrap()).sum::<f32>() / 20.0;
     assert!(last < 0.7 * first, "loss {first} -> {last}");
-    let after = evaluate(trainer.model(), &dataset, 1000, 3).unwrap();
+    let after = evaluate(trainer.model(), &dataset, 1000, 10.0, 3).unwrap();
     assert!(
         after.mae < 0.5 * before.mae && after.improvement() > 0.3,
         "{before:?} -> {after:?}"
     );
     // The motion is deterministic, so the classifier's mean (α → ∞) tracks the true travel
     // time and decides d̂ < H well.
-    let mean = evaluate(&trainer.model().with_temperature(1e4), &dataset, 1000, 3).unwrap();
+    let mean = evaluate(
+        &trainer.model().with_temperature(1e4),
+        &dataset,
+        1000,
+        10.0,
+        3,
+    )
+    .unwrap();
     assert!(mean.precision > 0.8 && mean.recall > 0.8, "{mean:?}");
     // Batched distances agree with one-by-one queries, and reachable is d̂ < H.
     let (a, b) = (dataset.state(0, 0), dataset.state(0, 5));
@@ -226,7 +233,7 @@ fn a_dataset_smaller_than_the_holdout_period_holds_out_its_last_trajectory() {
     for _ in 0..4 {
         assert!(trainer.step().unwrap().is_finite());
     }
-    let e = evaluate(trainer.model(), &small, 200, 1).unwrap();
+    let e = evaluate(trainer.model(), &small, 200, 10.0, 1).unwrap();
     assert!(e.pairs > 0 && e.mae.is_finite(), "{e:?}");
 
     let single = line_dataset_of(1);
@@ -234,6 +241,8 @@ fn a_dataset_smaller_than_the_holdout_period_holds_out_its_last_trajectory() {
         .err()
         .unwrap();
     assert!(err.to_string().contains("at least 2"), "{err}");
-    let err = evaluate(trainer.model(), &single, 200, 1).err().unwrap();
+    let err = evaluate(trainer.model(), &single, 200, 10.0, 1)
+        .err()
+        .unwrap();
     assert!(err.to_string().contains("at least 2"), "{err}");
 }

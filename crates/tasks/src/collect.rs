@@ -73,7 +73,7 @@ pub fn collect(
     let mut done = 0;
     for (j, chunk_ids) in ids.chunks(plan.chunk_size).enumerate() {
         let path = parts.join(format!("chunk-{j:05}.safetensors"));
-        let chunk = match finished_chunk(&path, &meta, config.horizon, chunk_ids) {
+        let chunk = match finished_chunk(&path, &meta, config.steps, chunk_ids) {
             Some(chunk) => {
                 progress(done + chunk.len());
                 chunk
@@ -88,7 +88,7 @@ pub fn collect(
                         Ok(trajectory)
                     })
                     .collect::<Result<Vec<_>>>()?;
-                let mut chunk = Dataset::new(meta.clone(), config.horizon, task.max_obstacles())?;
+                let mut chunk = Dataset::new(meta.clone(), config.steps, task.max_obstacles())?;
                 for trajectory in &trajectories {
                     chunk.push(trajectory)?;
                 }
@@ -100,7 +100,7 @@ pub fn collect(
         chunks.push(chunk);
     }
     let dataset = if chunks.is_empty() {
-        Dataset::new(meta, config.horizon, task.max_obstacles())?
+        Dataset::new(meta, config.steps, task.max_obstacles())?
     } else {
         Dataset::merge(chunks)?
     };
@@ -120,11 +120,11 @@ pub fn parts_dir(out: &Path) -> PathBuf {
 }
 
 /// A chunk already on disk, if it holds exactly `ids` of this run.
-fn finished_chunk(path: &Path, meta: &DatasetMeta, horizon: usize, ids: &[u64]) -> Option<Dataset> {
+fn finished_chunk(path: &Path, meta: &DatasetMeta, steps: usize, ids: &[u64]) -> Option<Dataset> {
     let chunk = Dataset::read(path).ok()?;
     let same_ids =
         chunk.len() == ids.len() && ids.iter().enumerate().all(|(i, &id)| chunk.id(i) == id);
-    (same_ids && chunk.meta() == meta && chunk.horizon() == horizon).then_some(chunk)
+    (same_ids && chunk.meta() == meta && chunk.steps() == steps).then_some(chunk)
 }
 
 fn plan_error(problem: String) -> TaskError {
@@ -142,7 +142,7 @@ pub fn coverage(dataset: &Dataset, goals: &[Vec<f64>]) -> Vec<f64> {
         .map(|goal| {
             let mut best = f64::INFINITY;
             for i in 0..dataset.len() {
-                for t in 0..=dataset.horizon() {
+                for t in 0..=dataset.steps() {
                     let d2: f64 = dataset
                         .state(i, t)
                         .iter()

@@ -35,7 +35,7 @@ use crate::task::Task;
 #[derive(Debug, Clone, PartialEq)]
 pub struct RandomPolicyConfig {
     /// T, control steps per trajectory (paper: 100).
-    pub horizon: usize,
+    pub steps: usize,
     /// Steps spent on one target at most (20).
     pub max_segment_steps: usize,
     /// A target is reached within this distance, metres (0.01).
@@ -57,7 +57,7 @@ pub struct RandomPolicyConfig {
 impl Default for RandomPolicyConfig {
     fn default() -> Self {
         Self {
-            horizon: 100,
+            steps: 100,
             max_segment_steps: 20,
             reach_tolerance: 0.01,
             clearance: 0.005,
@@ -79,8 +79,8 @@ impl RandomPolicyConfig {
             )
         } else if !(self.turn_step.is_finite() && self.turn_step > 0.0) {
             format!("turn_step must be a positive angle, got {}", self.turn_step)
-        } else if self.horizon == 0 || self.max_segment_steps == 0 {
-            "horizon and max_segment_steps must be at least 1".into()
+        } else if self.steps == 0 || self.max_segment_steps == 0 {
+            "steps and max_segment_steps must be at least 1".into()
         } else {
             return Ok(());
         };
@@ -121,7 +121,7 @@ pub fn collect_trajectory(
     let observation = sim.observe();
     let mut keypoints = observation.stacked_keypoints();
     let mut gripper = observation.gripper.to_vec();
-    let mut actions = Vec::with_capacity(config.horizon * 3);
+    let mut actions = Vec::with_capacity(config.steps * 3);
     let mppi_config = MppiConfig {
         seed: rng.random(),
         ..config.mppi.clone()
@@ -130,7 +130,7 @@ pub fn collect_trajectory(
     let control = task.model().control().clone();
     let mut steps = 0;
     let mut targets = Vec::new();
-    while steps < config.horizon {
+    while steps < config.steps {
         if targets.is_empty() {
             let observation = sim.observe();
             targets = turn(task, &scene, config, &observation, &mut rng).unwrap_or_default();
@@ -158,7 +158,7 @@ pub fn collect_trajectory(
         mppi.reset();
         for _ in 0..config.max_segment_steps {
             let at = sim.observe().gripper;
-            if distance(at, target) <= config.reach_tolerance || steps == config.horizon {
+            if distance(at, target) <= config.reach_tolerance || steps == config.steps {
                 break;
             }
             let command = mppi

@@ -48,7 +48,7 @@ pub fn small_dataset(path: &Path) -> subdiff_dataset::Dataset {
     use subdiff_tasks::{CollectPlan, RandomPolicyConfig, RopeTask, collect};
     let task = RopeTask::new().unwrap();
     let config = RandomPolicyConfig {
-        horizon: 6,
+        steps: 6,
         ..RandomPolicyConfig::default()
     };
     let plan = CollectPlan {

@@ -1,4 +1,4 @@
-//! Training samples of the Decision Diffuser: windows of `horizon` consecutive states of a
+//! Training samples of the Decision Diffuser: windows of `plan_length` consecutive states of a
 //! trajectory, their start uniform in 0 … T − 1 and the states past the trajectory's end T its
 //! last one repeated (the end padding of Diffuser's and Decision Diffuser's loaders: without
 //! it, a plan as long as the trajectories could start only at their first states, and the
@@ -27,32 +27,32 @@ pub struct WindowBatch {
     pub actions: Tensor,
 }
 
-/// Draws `size` windows of `horizon` states and `size` transitions from the trajectories
+/// Draws `size` windows of `plan_length` states and `size` transitions from the trajectories
 /// `ids` of `dataset`.
 pub fn window_batch(
     dataset: &Dataset,
     ids: &[usize],
     size: usize,
-    horizon: usize,
+    plan_length: usize,
     rng: &mut ChaCha8Rng,
     device: &Device,
 ) -> Result<WindowBatch> {
-    let t_max = dataset.horizon();
-    if ids.is_empty() || t_max == 0 || horizon < 2 {
+    let t_max = dataset.steps();
+    if ids.is_empty() || t_max == 0 || plan_length < 2 {
         return Err(BaselineError::Shape(format!(
-            "{} trajectories of {} states cannot give windows of {horizon} states",
+            "{} trajectories of {} states cannot give windows of {plan_length} states",
             ids.len(),
             t_max + 1
         )));
     }
     let d = dataset.num_keypoints() * 3;
-    let mut states = Vec::with_capacity(size * horizon * d);
+    let mut states = Vec::with_capacity(size * plan_length * d);
     let (mut from, mut to) = (Vec::with_capacity(size * d), Vec::with_capacity(size * d));
     let (mut gripper, mut actions) = (Vec::with_capacity(size * 3), Vec::with_capacity(size * 3));
     for _ in 0..size {
         let i = ids[rng.random_range(0..ids.len())];
         let start = rng.random_range(0..t_max);
-        for s in start..start + horizon {
+        for s in start..start + plan_length {
             states.extend_from_slice(dataset.state(i, s.min(t_max)));
         }
         let i = ids[rng.random_range(0..ids.len())];
@@ -63,7 +63,7 @@ pub fn window_batch(
         actions.extend_from_slice(&dataset.actions(i)[3 * t..3 * t + 3]);
     }
     Ok(WindowBatch {
-        states: Tensor::from_vec(states, (size, horizon, d), device)?,
+        states: Tensor::from_vec(states, (size, plan_length, d), device)?,
         from: Tensor::from_vec(from, (size, d), device)?,
         to: Tensor::from_vec(to, (size, d), device)?,
         gripper: Tensor::from_vec(gripper, (size, 3), device)?,

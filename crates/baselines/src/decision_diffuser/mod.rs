@@ -34,7 +34,9 @@ pub use train::{DecisionTrainConfig, DecisionTrainer, KIND};
 #[serde(default, deny_unknown_fields)]
 pub struct DecisionConfig {
     /// States of a planned trajectory, the current one first and the goal last (100).
-    pub horizon: usize,
+    /// Called `horizon` in configs and checkpoints before 2026-12-25, a name still read.
+    #[serde(alias = "horizon")]
+    pub plan_length: usize,
     /// Control steps executed along a plan before the next one (10).
     pub replan: usize,
     /// The trajectory network's widths (its inputs: D per position, o_cur and o_G as its
@@ -56,7 +58,7 @@ pub struct DecisionConfig {
 impl Default for DecisionConfig {
     fn default() -> Self {
         Self {
-            horizon: 100,
+            plan_length: 100,
             replan: 10,
             unet: UnetWidths::default(),
             inverse: InverseConfig::default(),
@@ -94,11 +96,11 @@ impl DecisionConfig {
     /// Checks the fields.
     pub fn validate(&self) -> Result<()> {
         let fail = |m: String| Err(BaselineError::Config(m));
-        if self.horizon < 3 || !(1..self.horizon).contains(&self.replan) {
+        if self.plan_length < 3 || !(1..self.plan_length).contains(&self.replan) {
             return fail(format!(
-                "horizon must be at least 3 (the ends are given) and replan in 1..horizon, \
+                "plan_length must be at least 3 (the ends are given) and replan in 1..plan_length, \
                  got {} and {}",
-                self.horizon, self.replan
+                self.plan_length, self.replan
             ));
         }
         let (hidden, layers) = Self::MAX_INVERSE;
@@ -214,10 +216,10 @@ impl DecisionDiffuser {
         Ok(self.inverse.forward(&x)?)
     }
 
-    /// Plans `horizon` states (metres) from `current` to `goal` (D values each), the first and
-    /// last of them those two, from the noise of `seed`.
+    /// Plans `plan_length` states (metres) from `current` to `goal` (D values each), the first
+    /// and last of them those two, from the noise of `seed`.
     pub fn plan(&self, current: &[f32], goal: &[f32], seed: u64) -> Result<Vec<Vec<f32>>> {
-        let (d, h) = (self.normalizers.keypoints.dim(), self.config.horizon);
+        let (d, h) = (self.normalizers.keypoints.dim(), self.config.plan_length);
         if current.len() != d || goal.len() != d {
             return Err(BaselineError::Shape(format!(
                 "the model plans between states of {d} values, got {} and {}",

@@ -70,7 +70,7 @@ impl Learned for DecisionDiffuser {
     }
 
     fn check_dataset(_config: &DecisionConfig, dataset: &Dataset) -> Result<()> {
-        if dataset.horizon() == 0 {
+        if dataset.steps() == 0 {
             return Err(BaselineError::Config(
                 "trajectories of one state hold no transition".into(),
             ));
@@ -87,7 +87,7 @@ impl Learned for DecisionDiffuser {
     ) -> Result<Tensor> {
         let config = DecisionDiffuser::config(self);
         let device = self.params().device().clone();
-        let h = config.horizon;
+        let h = config.plan_length;
         let batch = window_batch(dataset, ids, size, h, rng, &device)?;
         let first = batch.states.narrow(1, 0, 1)?.squeeze(1)?;
         let last = batch.states.narrow(1, h - 1, 1)?.squeeze(1)?;
@@ -126,7 +126,7 @@ impl Learned for DecisionDiffuser {
         format!(
             "decision diffuser: {} parameters, plans of {} states replanned every {} steps",
             self.params().count(),
-            config.horizon,
+            config.plan_length,
             config.replan,
         )
     }

@@ -27,21 +27,21 @@ pub struct HindsightBatch {
     pub steps: Vec<usize>,
 }
 
-/// Draws `size` samples of `horizon` actions and `observations` observations from the
+/// Draws `size` samples of `chunk_length` actions and `observations` observations from the
 /// trajectories `ids` of `dataset`.
 pub fn hindsight_batch(
     dataset: &Dataset,
     ids: &[usize],
     size: usize,
-    horizon: usize,
+    chunk_length: usize,
     observations: usize,
     rng: &mut ChaCha8Rng,
     device: &Device,
 ) -> Result<HindsightBatch> {
-    let t_max = dataset.horizon();
-    if ids.is_empty() || horizon > t_max || observations == 0 {
+    let t_max = dataset.steps();
+    if ids.is_empty() || chunk_length > t_max || observations == 0 {
         return Err(BaselineError::Shape(format!(
-            "{} trajectories of {t_max} steps cannot give chunks of {horizon} actions after \
+            "{} trajectories of {t_max} steps cannot give chunks of {chunk_length} actions after \
              {observations} observations",
             ids.len()
         )));
@@ -51,12 +51,12 @@ pub fn hindsight_batch(
         Vec::with_capacity(size * observations * d),
         Vec::with_capacity(size * observations * 3),
         Vec::with_capacity(size * d),
-        Vec::with_capacity(size * horizon * 3),
+        Vec::with_capacity(size * chunk_length * 3),
     );
     let (mut trajectories, mut steps) = (Vec::with_capacity(size), Vec::with_capacity(size));
     for _ in 0..size {
         let i = ids[rng.random_range(0..ids.len())];
-        let t = rng.random_range(0..=t_max - horizon);
+        let t = rng.random_range(0..=t_max - chunk_length);
         let later = rng.random_range(t + 1..=t_max);
         let grip = dataset.gripper(i);
         for back in (0..observations).rev() {
@@ -65,7 +65,7 @@ pub fn hindsight_batch(
             gripper.extend_from_slice(&grip[3 * s..3 * s + 3]);
         }
         goal.extend_from_slice(dataset.state(i, later));
-        actions.extend_from_slice(&dataset.actions(i)[3 * t..3 * (t + horizon)]);
+        actions.extend_from_slice(&dataset.actions(i)[3 * t..3 * (t + chunk_length)]);
         trajectories.push(i);
         steps.push(t);
     }
@@ -73,7 +73,7 @@ pub fn hindsight_batch(
         keypoints: Tensor::from_vec(keypoints, (size, observations, d), device)?,
         gripper: Tensor::from_vec(gripper, (size, observations, 3), device)?,
         goal: Tensor::from_vec(goal, (size, d), device)?,
-        actions: Tensor::from_vec(actions, (size, horizon, 3), device)?,
+        actions: Tensor::from_vec(actions, (size, chunk_length, 3), device)?,
         trajectories,
         steps,
     })

@@ -1,7 +1,7 @@
 //! Diffusion Policy (Chi et al., 2023), goal-conditioned: a DDPM over a chunk of the next
-//! `horizon` gripper actions, the temporal U-Net FiLM-conditioned on the last `observations`
-//! observations (keypoints and gripper) and the goal keypoints; DDIM at inference, the first
-//! `execute` actions executed before the next chunk. No held positions: every action of the
+//! `chunk_length` gripper actions, the temporal U-Net FiLM-conditioned on the last
+//! `observations` observations (keypoints and gripper) and the goal keypoints; DDIM at
+//! inference, the first `execute` actions executed before the next chunk. No held positions: every action of the
 //! chunk is generated ([`Held::Nothing`]).
 
 mod hindsight;
@@ -27,8 +27,10 @@ pub use train::{KIND, PolicyTrainConfig, PolicyTrainer};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PolicyConfig {
-    /// Actions predicted per chunk (Chi et al.: 16).
-    pub horizon: usize,
+    /// Actions predicted per chunk (Chi et al.: 16). Called `horizon` in configs and
+    /// checkpoints before 2026-12-25, a name still read.
+    #[serde(alias = "horizon")]
+    pub chunk_length: usize,
     /// Of them, executed before the next chunk (8).
     pub execute: usize,
     /// Observations conditioned on, the latest ones (2).
@@ -49,7 +51,7 @@ pub struct PolicyConfig {
 impl Default for PolicyConfig {
     fn default() -> Self {
         Self {
-            horizon: 16,
+            chunk_length: 16,
             execute: 8,
             observations: 2,
             unet: UnetWidths::default(),
@@ -65,10 +67,10 @@ impl PolicyConfig {
     /// Checks the fields.
     pub fn validate(&self) -> Result<()> {
         let fail = |m: String| Err(BaselineError::Config(m));
-        if self.horizon == 0 || !(1..=self.horizon).contains(&self.execute) {
+        if self.chunk_length == 0 || !(1..=self.chunk_length).contains(&self.execute) {
             return fail(format!(
-                "horizon must be positive and execute in 1..=horizon, got {} and {}",
-                self.horizon, self.execute
+                "chunk_length must be positive and execute in 1..=chunk_length, got {} and {}",
+                self.chunk_length, self.execute
             ));
         }
         if self.observations == 0 || self.ddim_steps == 0 {
@@ -168,7 +170,7 @@ impl DiffusionPolicy {
         Ok(Tensor::cat(&[&observed, &goal], 1)?)
     }
 
-    /// Samples a chunk of `horizon` actions (metres) from `history` — the latest
+    /// Samples a chunk of `chunk_length` actions (metres) from `history` — the latest
     /// `observations` observations, oldest first, each the keypoints (D values) then the
     /// gripper (3) — towards the goal keypoints `goal`, from the noise of `seed`.
     pub fn act(&self, history: &[Vec<f32>], goal: &[f32], seed: u64) -> Result<Vec<[f32; 3]>> {
@@ -196,7 +198,7 @@ impl DiffusionPolicy {
             local: None,
         };
         let shape = Tensor::zeros(
-            (1, 3, self.config.horizon),
+            (1, 3, self.config.chunk_length),
             candle_core::DType::F32,
             &device,
         )?;

@@ -69,11 +69,11 @@ impl Learned for DiffusionPolicy {
     }
 
     fn check_dataset(config: &PolicyConfig, dataset: &Dataset) -> Result<()> {
-        if dataset.horizon() < config.horizon {
+        if dataset.steps() < config.chunk_length {
             return Err(BaselineError::Config(format!(
                 "trajectories of {} steps cannot hold chunks of {} actions",
-                dataset.horizon(),
-                config.horizon
+                dataset.steps(),
+                config.chunk_length
             )));
         }
         Ok(())
@@ -92,7 +92,7 @@ impl Learned for DiffusionPolicy {
             dataset,
             ids,
             size,
-            config.horizon,
+            config.chunk_length,
             config.observations,
             rng,
             &device,
@@ -127,7 +127,7 @@ impl Learned for DiffusionPolicy {
         format!(
             "diffusion policy: {} parameters, chunks of {} actions ({} executed) after {} observations",
             self.unet().params().count(),
-            config.horizon,
+            config.chunk_length,
             config.execute,
             config.observations,
         )

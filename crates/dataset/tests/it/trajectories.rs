@@ -11,7 +11,7 @@ fn accessors_return_each_trajectory_as_pushed_in_f32() {
     assert_eq!(
         (
             data.len(),
-            data.horizon(),
+            data.steps(),
             data.num_keypoints(),
             data.max_obstacles()
         ),
@@ -86,7 +86,7 @@ fn shards_merge_into_the_whole_run() {
             message,
             format!(
                 "cannot merge datasets of different runs: seed: {} vs 12; model: unrecorded vs \
-                 abc; horizon: {T} vs {}",
+                 abc; steps: {T} vs {}",
                 meta().seed,
                 T + 1
             ),

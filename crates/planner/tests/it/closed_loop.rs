@@ -237,15 +237,15 @@ fn scene_diffuser(task: &RopeTask) -> Arc<subdiff_diffusion::SubgoalDiffuser> {
         model: None,
         policy: None,
     };
-    let horizon = 16;
-    let mut dataset = Dataset::new(meta, horizon, 1).unwrap();
+    let steps = 16;
+    let mut dataset = Dataset::new(meta, steps, 1).unwrap();
     for id in 0..2u64 {
         dataset
             .push(&Trajectory {
                 id,
-                keypoints: start[..=horizon].iter().flatten().copied().collect(),
-                gripper: vec![0.0; (horizon + 1) * 3],
-                actions: vec![0.0; horizon * 3],
+                keypoints: start[..=steps].iter().flatten().copied().collect(),
+                gripper: vec![0.0; (steps + 1) * 3],
+                actions: vec![0.0; steps * 3],
                 obstacles: episode(task, 0).scene.shapes().to_vec(),
             })
             .unwrap();

@@ -8,7 +8,7 @@ use subdiff_tasks::{
 
 fn config() -> RandomPolicyConfig {
     RandomPolicyConfig {
-        horizon: 12,
+        steps: 12,
         ..RandomPolicyConfig::default()
     }
 }
@@ -44,7 +44,7 @@ fn a_run_gives_the_same_file_bytes_at_one_and_two_threads() {
     assert_eq!(std::fs::read(&one).unwrap(), std::fs::read(&two).unwrap());
     assert!(!parts_dir(&one).exists(), "the parts folder is removed");
     assert_eq!(Dataset::read(&one).unwrap(), dataset);
-    assert_eq!((dataset.len(), dataset.horizon()), (6, 12));
+    assert_eq!((dataset.len(), dataset.steps()), (6, 12));
     // The policy moves the gripper, within the step bound, and records what it applied.
     let actions = dataset.actions(0);
     assert!(
@@ -160,7 +160,7 @@ fn a_trajectorys_scene_is_the_simulators_planes_included() {
 fn turns_are_recorded_in_the_dataset_and_checked() {
     let notebook = subdiff_tasks::NotebookTask::new().unwrap();
     let uniform = RandomPolicyConfig {
-        horizon: 12,
+        steps: 12,
         ..RandomPolicyConfig::default()
     };
     let turning = RandomPolicyConfig {
