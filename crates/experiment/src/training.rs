@@ -19,7 +19,7 @@ use subdiff_diffusion::{
     CloudSpec, GlobalScene, LocalScene, TrainConfig as DiffusionTrainConfig, VolumeSpec,
 };
 use subdiff_nn::Trainer;
-use subdiff_planner::Renamed;
+use subdiff_planner::{Now, OldField};
 use subdiff_reachability::ReachabilityConfig;
 use subdiff_tasks::Task;
 
@@ -48,18 +48,26 @@ fn default_checkpoint_every() -> usize {
     500
 }
 
-/// The training config's fields renamed on 2026-12-25, read under their old names too (the
-/// baselines' `horizon`; their checkpoints read it by a serde alias).
-const RENAMED: [Renamed; 2] = [
-    Renamed {
+/// The training config's fields changed on 2026-12-25: the baselines' `horizon`, read under
+/// its new names (their checkpoints read it by a serde alias), and the reachability model's
+/// copy of H, refused (its checkpoints drop it: [`ReachabilityConfig::from_saved`]).
+const OLD_FIELDS: [OldField; 3] = [
+    OldField {
         table: &["policy", "model"],
-        old: "horizon",
-        new: "chunk_length",
+        name: "horizon",
+        now: Now::Named("chunk_length"),
     },
-    Renamed {
+    OldField {
         table: &["decision", "model"],
-        old: "horizon",
-        new: "plan_length",
+        name: "horizon",
+        now: Now::Named("plan_length"),
+    },
+    OldField {
+        table: &["reachability"],
+        name: ReachabilityConfig::RETIRED,
+        now: Now::Gone(
+            "H, the threshold of d̂ < H, is the planner config's `mppi.horizon` (delete the line)",
+        ),
     },
 ];
 
@@ -75,23 +83,8 @@ pub fn default_config() -> PathBuf {
 /// not set is default.toml's; an empty file is exactly default.toml, not the library's
 /// defaults), every value checked.
 pub fn read_config(path: &Path) -> Result<TrainConfig> {
-    let retired = ReachabilityConfig::RETIRED;
-    let holds_retired = std::fs::read_to_string(path)
-        .ok()
-        .and_then(|text| text.parse::<toml::Table>().ok())
-        .is_some_and(|file| {
-            file.get("reachability")
-                .and_then(|r| r.get(retired))
-                .is_some()
-        });
-    anyhow::ensure!(
-        !holds_retired,
-        "{}: `reachability.{retired}` is no longer read: H, the threshold of d̂ < H, is the \
-         planner config's `mppi.horizon` (delete the line)",
-        path.display()
-    );
     let layers = [default_config(), path.to_path_buf()];
-    let config: TrainConfig = subdiff_planner::read_renamed_layers(&layers, &RENAMED)
+    let config: TrainConfig = subdiff_planner::read_layers_with_old(&layers, &OLD_FIELDS)
         .context("invalid training config")?;
     anyhow::ensure!(
         config.checkpoint_every >= 1,

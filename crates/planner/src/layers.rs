@@ -13,23 +13,33 @@ use crate::method::Method;
 /// any other value replaces, and a field no file sets is the library's default. A file that
 /// cannot be read or parsed is named in the error; an invalid result is named by the last file.
 pub fn read_layers<T: DeserializeOwned>(layers: &[PathBuf]) -> Result<T> {
-    read_renamed_layers(layers, &[])
+    read_layers_with_old(layers, &[])
 }
 
-/// A field that configs written before a rename name differently: in the table at `table`
-/// (a path of keys from the top), `old` is read as `new`.
+/// A field that configs written before a change name differently, or hold no more: in the
+/// table at `table` (a path of keys from the top), the key `name`.
 #[derive(Debug, Clone, Copy)]
-pub struct Renamed {
+pub struct OldField {
     /// The table holding the field.
     pub table: &'static [&'static str],
     /// Its old name.
-    pub old: &'static str,
-    /// Its name now.
-    pub new: &'static str,
+    pub name: &'static str,
+    /// What became of it.
+    pub now: Now,
 }
 
-impl Renamed {
-    /// Moves the old key of one file's `config` to the new one; refuses a file that sets both.
+/// What became of an [`OldField`].
+#[derive(Debug, Clone, Copy)]
+pub enum Now {
+    /// It is read under this name.
+    Named(&'static str),
+    /// It is no longer read; a file that sets it is refused with this advice.
+    Gone(&'static str),
+}
+
+impl OldField {
+    /// Moves one file's old key to its new name, or refuses it if it is gone; refuses a file
+    /// that sets both the old and the new name.
     fn apply(&self, config: &mut toml::Table) -> std::result::Result<(), String> {
         let mut table = config;
         for key in self.table {
@@ -38,26 +48,29 @@ impl Renamed {
                 _ => return Ok(()),
             }
         }
-        let Some(value) = table.remove(self.old) else {
+        let Some(value) = table.remove(self.name) else {
             return Ok(());
         };
-        if table.contains_key(self.new) {
-            let at = self.table.join(".");
-            return Err(format!(
-                "`{at}.{}` and `{at}.{}` set one field (`{}` is its old name): keep `{}`",
-                self.old, self.new, self.old, self.new
-            ));
+        let (at, old) = (self.table.join("."), self.name);
+        match self.now {
+            Now::Gone(advice) => Err(format!("`{at}.{old}` is no longer read: {advice}")),
+            Now::Named(new) if table.contains_key(new) => Err(format!(
+                "`{at}.{old}` and `{at}.{new}` set one field (`{old}` is its old name): keep `{new}`"
+            )),
+            Now::Named(new) => {
+                table.insert(new.to_string(), value);
+                Ok(())
+            }
         }
-        table.insert(self.new.to_string(), value);
-        Ok(())
     }
 }
 
-/// [`read_layers`], each file's fields under an old name of `renamed` read as the new one
-/// before the files merge (so that an old file over a new base sets the field it meant).
-pub fn read_renamed_layers<T: DeserializeOwned>(
+/// [`read_layers`], each file's [`OldField`]s of `old` read under their new names (or the file
+/// refused where one is gone) before the files merge, so that an old file over a new base
+/// sets the field it meant.
+pub fn read_layers_with_old<T: DeserializeOwned>(
     layers: &[PathBuf],
-    renamed: &[Renamed],
+    old: &[OldField],
 ) -> Result<T> {
     let Some(top) = layers.last() else {
         return Err(Error::Config("no config file to read".into()));
@@ -65,8 +78,8 @@ pub fn read_renamed_layers<T: DeserializeOwned>(
     let mut config = toml::Table::new();
     for layer in layers {
         let mut file = table(layer)?;
-        for rename in renamed {
-            rename
+        for field in old {
+            field
                 .apply(&mut file)
                 .map_err(|problem| Error::ConfigFile {
                     path: layer.clone(),
@@ -184,25 +197,38 @@ mod tests {
             std::fs::write(&path, text).unwrap();
             path
         };
-        let renamed = [Renamed {
+        let renamed = [OldField {
             table: &["mppi"],
-            old: "steps_ahead",
-            new: "horizon",
+            name: "steps_ahead",
+            now: Now::Named("horizon"),
         }];
         let base = write("base.toml", "[mppi]\nhorizon = 12\n");
         let old = write("old.toml", "[mppi]\nsteps_ahead = 7\n");
         let config: PlannerConfig =
-            read_renamed_layers(&[base.clone(), old.clone()], &renamed).unwrap();
+            read_layers_with_old(&[base.clone(), old.clone()], &renamed).unwrap();
         assert_eq!(config.mppi.horizon, 7);
         // Without the rename, the old name is an unknown field.
-        assert!(read_layers::<PlannerConfig>(&[base.clone(), old]).is_err());
+        assert!(read_layers::<PlannerConfig>(&[base.clone(), old.clone()]).is_err());
         // One file with both names is refused, by name.
         let both = write("both.toml", "[mppi]\nsteps_ahead = 7\nhorizon = 8\n");
-        let err = read_renamed_layers::<PlannerConfig>(&[base, both], &renamed)
+        let err = read_layers_with_old::<PlannerConfig>(&[base.clone(), both], &renamed)
             .unwrap_err()
             .to_string();
         assert!(
             err.contains("both.toml") && err.contains("mppi.steps_ahead"),
+            "{err}"
+        );
+        // A field that is gone is refused with its advice, the file named.
+        let gone = [OldField {
+            now: Now::Gone("delete the line"),
+            ..renamed[0]
+        }];
+        let err = read_layers_with_old::<PlannerConfig>(&[base, old], &gone)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("old.toml")
+                && err.contains("`mppi.steps_ahead` is no longer read: delete the line"),
             "{err}"
         );
     }

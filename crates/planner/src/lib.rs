@@ -71,7 +71,7 @@ pub use decision_planner::DecisionPlanner;
 pub use error::{Error, Result};
 pub use generator::{GeneratorConfig, Selection, SubgoalGenerator};
 pub use layers::{
-    Renamed, chosen_config_files, read_layers, read_planner_layers, read_renamed_layers,
+    Now, OldField, chosen_config_files, read_layers, read_layers_with_old, read_planner_layers,
 };
 pub use level_sampler::{DiffuserSampler, LevelSampler, StraightLine};
 pub use method::{Method, Models};

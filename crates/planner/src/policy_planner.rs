@@ -11,6 +11,7 @@ use subdiff_baselines::DiffusionPolicy;
 use subdiff_dynamics::{Observation, PhysicsState};
 use subdiff_tasks::{Episode, PlanStep, Planner, PlannerError};
 
+use crate::chain::to_f32;
 use crate::error::Error;
 
 /// The policy, its observation history and the actions of its current chunk.
@@ -41,7 +42,7 @@ impl Planner for PolicyPlanner {
     }
 
     fn reset(&mut self, episode: &Episode) -> Result<(), PlannerError> {
-        self.goal = episode.goal.iter().map(|&x| x as f32).collect();
+        self.goal = to_f32(&episode.goal);
         self.seed = episode.seed;
         self.history.clear();
         self.queue.clear();
