@@ -5,7 +5,9 @@
 //! episode whose key is the recorded one but whose digest is not was changed by the code: that
 //! fails here until the method's version (`Method::behaviour`) is bumped, so that no kept row
 //! stays current once the code that decided it has changed. A new key (new models, a new
-//! config, a bumped version) fails too, until today's digests are recorded.
+//! config, a bumped version) fails too, until today's digests are recorded. A key recorded at
+//! several levels (a method without networks is keyed alike at x86-64-v3 and v4) holds
+//! today's episode to each of their digests, so one CPU checks the other level's bits too.
 
 mod common;
 
@@ -61,6 +63,11 @@ impl Record {
     }
 }
 
+/// The string `f` of one level's record (empty if missing).
+fn field<'a>(level: &'a toml::Value, f: &str) -> &'a str {
+    level.get(f).and_then(|v| v.as_str()).unwrap_or_default()
+}
+
 /// The one episode kept in `dir`.
 fn kept_episode(dir: &Path) -> Kept {
     let files: Vec<_> = std::fs::read_dir(dir)
@@ -102,27 +109,34 @@ fn every_rows_quick_episode_is_the_one_recorded_for_its_behaviour_version() {
                 "[{name}]\n\"{}\" = {{ key = \"{}\", digest = \"{digest}\" }}\n",
                 kept.kernels, kept.key
             );
-            let Some(entry) = recorded.get(task).and_then(|t| t.get(row)) else {
+            let Some(entry) = recorded
+                .get(task)
+                .and_then(|t| t.get(row))
+                .and_then(|e| e.as_table())
+            else {
                 changed.push(format!("{name}: nothing recorded"));
                 continue;
             };
-            let Some(at_level) = entry.get(&kept.kernels) else {
-                unrecorded.push(name);
-                continue;
-            };
-            let field = |f: &str| at_level.get(f).and_then(|v| v.as_str()).unwrap_or_default();
-            if field("key") != kept.key {
-                changed.push(format!(
+            // Every level recorded under today's key claims today's episode: a method keyed
+            // alike on two levels (one without networks, `keyed_level`) must make their bits.
+            for (level, at) in entry.iter().filter(|(_, at)| field(at, "key") == kept.key) {
+                if field(at, "digest") != digest {
+                    changed.push(format!(
+                        "{name}: the quick episode changed under the key recorded at {level} \
+                         (recorded {}, now {digest} at {}): the code changed what it does; \
+                         bump `Method::behaviour` for its method and record the new digests",
+                        field(at, "digest"),
+                        kept.kernels
+                    ));
+                }
+            }
+            match entry.get(&kept.kernels) {
+                None => unrecorded.push(name),
+                Some(at) if field(at, "key") != kept.key => changed.push(format!(
                     "{name}: a new key (its config, models or behaviour version changed): \
                      record today's digest"
-                ));
-            } else if field("digest") != digest {
-                changed.push(format!(
-                    "{name}: the quick episode changed under the same key (recorded {}, now \
-                     {digest}): the code changed what it does; bump `Method::behaviour` for \
-                     its method and record the new digests",
-                    field("digest")
-                ));
+                )),
+                Some(_) => {}
             }
         }
     }

@@ -11,7 +11,9 @@
 //! `x86-64-v4` (the Xeon of docs/results.md), so that level alone is left out of the key's
 //! text: those episodes keep their keys, and a machine at another level runs its own. So is
 //! behaviour version 1, that of every episode kept before versions (Table 1's rows, checked
-//! by re-running one episode of each row: docs/reliability.md, "What reproduces").
+//! by re-running one episode of each row: docs/reliability.md, "What reproduces"). A method
+//! that runs no network is keyed at `x86-64-v4` on `x86-64-v3` too ([`keyed_level`]): no
+//! matrix product decides its episodes, and the two levels make the same bits.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -74,6 +76,20 @@ fn level_before_levels() -> KernelLevel {
     KernelLevel::X86V4
 }
 
+/// The kernel level that `method`'s episodes on `level` are keyed at. A method that loads no
+/// checkpoint (MPPI alone, the oracle) runs no network, so no `gemm` product decides its
+/// episodes, and `x86-64-v3` makes the bits `x86-64-v4` does: one MuJoCo build, the same
+/// portable Rust, and glibc's FMA variants of libm at both. Its `x86-64-v3` episodes take the
+/// keys of `x86-64-v4`, so that rows made on either level are one table's
+/// (`crates/cli/tests/behaviour.rs` holds the two levels' digests to each other). Other levels
+/// keep their own: without FMA, libm rounds otherwise.
+pub fn keyed_level(method: Method, level: KernelLevel) -> KernelLevel {
+    match level {
+        KernelLevel::X86V3 if method.folders().is_empty() => KernelLevel::X86V4,
+        level => level,
+    }
+}
+
 /// Where one episode is kept.
 pub struct Slot {
     stem: String,
@@ -93,6 +109,9 @@ type Attachment = (
 pub struct Store {
     dir: PathBuf,
     common: Common,
+    /// The level the store reads as: this machine's, or another's ([`Store::at_level`]).
+    level: KernelLevel,
+    method: Method,
     attachment: Option<Attachment>,
 }
 
@@ -112,6 +131,7 @@ impl Store {
             let hash = subdiff_nn::checkpoint::content_hash(&models_dir.join(folder))?;
             models.insert(folder.to_string(), hash);
         }
+        let level = KernelLevel::detect();
         Ok(Self {
             dir: dir.to_path_buf(),
             common: Common {
@@ -121,8 +141,10 @@ impl Store {
                 config: config.clone(),
                 models,
                 model: task.model().fingerprint(),
-                kernels: KernelLevel::detect(),
+                kernels: keyed_level(method, level),
             },
+            level,
+            method,
             attachment: None,
         })
     }
@@ -130,7 +152,8 @@ impl Store {
     /// The same store, with keys as if made on `level`: what a report of rows made on another
     /// machine reads. Such a store keeps nothing ([`keep`](Self::keep) refuses).
     pub fn at_level(mut self, level: KernelLevel) -> Self {
-        self.common.kernels = level;
+        self.level = level;
+        self.common.kernels = keyed_level(self.method, level);
         self
     }
 
@@ -181,17 +204,17 @@ impl Store {
     pub fn keep(&self, slot: &Slot, record: &EpisodeRecord) -> Result<()> {
         let here = KernelLevel::detect();
         anyhow::ensure!(
-            self.common.kernels == here,
+            self.level == here,
             "{}: an episode made on {here} cannot be kept with the keys of {}",
             self.dir.display(),
-            self.common.kernels
+            self.level
         );
         if let Some((extension, write)) = &self.attachment {
             write(&self.path(&slot.stem, extension), record)?;
         }
         let kept = Kept {
             key: slot.key.clone(),
-            kernels: self.common.kernels,
+            kernels: self.level,
             behaviour: self.common.behaviour,
             record,
         };
@@ -289,5 +312,21 @@ mod tests {
         // A kept file from before levels were recorded reads as made at x86-64-v4.
         let old: Kept<u32> = serde_json::from_str(r#"{"key":"ab","record":7}"#).unwrap();
         assert_eq!((old.kernels, old.record), (KernelLevel::X86V4, 7));
+    }
+
+    #[test]
+    fn a_method_without_networks_shares_the_keys_of_v3_and_v4_and_no_other() {
+        use KernelLevel::{Neon, Scalar, X86V3, X86V4};
+        for method in [Method::Mppi, Method::Oracle] {
+            assert_eq!(keyed_level(method, X86V3), X86V4, "{}", method.name());
+            assert_eq!(keyed_level(method, X86V4), X86V4);
+            assert_eq!(keyed_level(method, Scalar), Scalar);
+            assert_eq!(keyed_level(method, Neon), Neon);
+        }
+        for method in Method::ALL.into_iter().filter(|m| !m.folders().is_empty()) {
+            for level in KernelLevel::ALL {
+                assert_eq!(keyed_level(method, level), level, "{}", method.name());
+            }
+        }
     }
 }

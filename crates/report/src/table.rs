@@ -23,8 +23,9 @@ pub fn write(setting: &Setting, level: KernelLevel) -> Result<PathBuf> {
     let summary = summary(setting, level)?;
     let mut text = String::from(HEAD);
     text += &format!(
-        "\nEvery row shown was made with the matrix products on {level}: a row counts only on \
-         the kernel level that made it (docs/reliability.md, \"What reproduces\").\n"
+        "\nEvery row shown is current with the matrix products on {level}: a row counts only on \
+         the kernel level that made it, but x86-64-v3 and v4 share the rows of the methods that \
+         run no network (docs/reliability.md, \"What reproduces\").\n"
     );
     if summary.sets.is_empty() {
         text += "\nNo rows yet.\n";
