@@ -82,7 +82,7 @@ fn level_before_levels() -> KernelLevel {
 /// portable Rust, and glibc's FMA variants of libm at both. Its `x86-64-v3` episodes take the
 /// keys of `x86-64-v4`, so that rows made on either level are one table's
 /// (`crates/cli/tests/behaviour.rs` holds the two levels' digests to each other). Other levels
-/// keep their own: without FMA, libm rounds otherwise.
+/// keep their own: without FMA, libm may round otherwise.
 pub fn keyed_level(method: Method, level: KernelLevel) -> KernelLevel {
     match level {
         KernelLevel::X86V3 if method.folders().is_empty() => KernelLevel::X86V4,
