@@ -15,6 +15,19 @@ use common::{subdiff_with_env, text};
 /// Instants killed per command.
 const KILLS: usize = 20;
 
+/// Held by each test while its processes run: the instants are fractions of a whole run's
+/// time, which is only a measure of the runs after it if no other test's processes come or go
+/// meanwhile (with four tests on two cores, a run took twice as long beside three others as
+/// beside one, and the later instants fell past its end).
+static ALONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// This test's turn to run alone (a failed test's turn passes on).
+fn alone() -> std::sync::MutexGuard<'static, ()> {
+    ALONE
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// Every file under `dir` by its path below it, with its bytes.
 fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
@@ -153,6 +166,7 @@ fn killed_and_rerun_match_the_whole_run(
 
 #[test]
 fn train_killed_at_twenty_instants_ends_with_the_checkpoints_of_a_run_never_stopped() {
+    let _alone = alone();
     let dir = tempfile::tempdir().unwrap();
     let dataset = dir.path().join("rope.safetensors").display().to_string();
     let collect = [
@@ -194,6 +208,7 @@ fn train_killed_at_twenty_instants_ends_with_the_checkpoints_of_a_run_never_stop
 
 #[test]
 fn table_killed_at_twenty_instants_ends_with_the_rows_and_table_of_a_run_never_stopped() {
+    let _alone = alone();
     let dir = tempfile::tempdir().unwrap();
     let table = [
         "table",
@@ -235,6 +250,7 @@ fn untimed(name: &Path, bytes: Vec<u8>) -> Option<Vec<u8>> {
 
 #[test]
 fn eval_killed_at_twenty_instants_ends_with_the_episodes_and_plots_of_a_run_never_stopped() {
+    let _alone = alone();
     let dir = tempfile::tempdir().unwrap();
     let eval = [
         "eval", "--task", "rope", "--method", "mppi", "--seeds", "0,1",
@@ -273,6 +289,7 @@ fn episodes_run(output: &std::process::Output) -> usize {
 
 #[test]
 fn two_table_processes_on_one_folder_end_as_one_run_with_each_episode_run_once() {
+    let _alone = alone();
     let dir = tempfile::tempdir().unwrap();
     let one = start_table(
         "mppi,straight-line",
