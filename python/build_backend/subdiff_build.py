@@ -6,6 +6,10 @@ and cargo share one build of the crates), else at a copy of the library of the `
 wheel of the build environment, kept under `target/python/mujoco/`. Either is the file the
 installed package loads at run time: `subdiff` imports `mujoco` first and its extension finds
 the library already mapped, by its soname (or through an rpath to `site-packages/mujoco`).
+
+`SUBDIFF_KERNELS=x86-64-v4` in the build's environment builds the networks with gemm's AVX-512
+kernels (the crate's feature `avx512`; crates/nn/src/simd.rs); without it, or with
+`x86-64-v3`, they run x86-64-v3 on every x86-64 CPU.
 """
 
 import importlib.util
@@ -42,9 +46,22 @@ def _mujoco_link_dir():
     return folder
 
 
+def _kernel_features():
+    """maturin's arguments for the kernel level SUBDIFF_KERNELS asks for."""
+    level = os.environ.get("SUBDIFF_KERNELS", "x86-64-v3")
+    if level == "x86-64-v4":
+        return "--features avx512"
+    if level == "x86-64-v3":
+        return ""
+    raise RuntimeError(f"SUBDIFF_KERNELS={level}: the package builds x86-64-v3 (the default) or x86-64-v4")
+
+
 def _with_mujoco(build):
     def wrapped(*args, **kwargs):
         os.environ.setdefault("MUJOCO_DYNAMIC_LINK_DIR", str(_mujoco_link_dir()))
+        features = _kernel_features()
+        if features:
+            os.environ["MATURIN_PEP517_ARGS"] = f"{os.environ.get('MATURIN_PEP517_ARGS', '')} {features}".strip()
         return build(*args, **kwargs)
 
     wrapped.__name__ = build.__name__

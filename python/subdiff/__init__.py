@@ -48,7 +48,7 @@ if _native.mujoco_version() != MUJOCO_VERSION or mujoco.mj_versionString() != MU
         f"({MUJOCO_LIBRARY})"
     )
 
-from ._native import Mppi, Planner, RolloutPool, Simulator, Task, mujoco_version  # noqa: E402
+from ._native import Mppi, Planner, RolloutPool, Simulator, Task, kernels, mujoco_version  # noqa: E402
 from . import envs  # noqa: E402
 
 envs.register()
@@ -62,5 +62,6 @@ __all__ = [
     "Simulator",
     "Task",
     "envs",
+    "kernels",
     "mujoco_version",
 ]

@@ -1,5 +1,6 @@
 """subdiff.Task.fit_state and subdiff.Planner: keypoints in, a fitted state, commands out."""
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -70,3 +71,19 @@ def test_models_of_another_task_are_refused_and_table_rows_load_by_name():
     # An ablation is a row like any other: its own config file over the chosen one.
     ablation = subdiff.Planner.load("rope", "no-redistribution", threads=1)
     assert ablation.name == "subgoal-diffuser"
+
+
+def test_the_networks_run_on_x86_64_v3_on_every_x86_64_cpu_with_fma():
+    # A default build leaves gemm's AVX-512 kernels out: AVX-512 CPUs run x86-64-v3 too.
+    flags = set()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("flags"):
+                flags = set(line.split(":", 1)[1].split())
+                break
+    level = subdiff.kernels()
+    assert level in {"x86-64-v3", "x86-64-v4", "neon", "scalar"}
+    opted_in = os.environ.get("SUBDIFF_KERNELS") == "x86-64-v4" and "avx512f" in flags
+    if {"avx2", "fma"} <= flags:
+        assert level == ("x86-64-v4" if opted_in else "x86-64-v3")

@@ -4,6 +4,7 @@
 //! whose workspace configuration finds the library in `.mujoco/lib`.
 
 mod apt;
+mod bench_levels;
 mod browser;
 mod levels;
 mod mujoco;
@@ -14,18 +15,20 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus};
 
 use anyhow::{Context, Result, bail};
+use levels::Build;
 
 const HELP: &str = "\
 cargo xtask <command> [args...]
 
 Commands of the workspace:
   setup             fetch MuJoCo 3.17.0 into .mujoco/lib (idempotent)
-  test [args]       setup, then `cargo test --workspace [args]`; without args, on a CPU with
-                    AVX-512 the tests of the crates that run networks again on the AVX2 level
-                    (--no-avx512), then pytest, report-check and slurm-check
-  test --no-avx512 [args]
-                    `cargo test --workspace [args]` built without gemm's AVX-512 kernels
-                    (in target/no-avx512): the AVX2 level on any CPU
+  test [args]       setup, then `cargo test --workspace [args]` at the default kernel level
+                    (x86-64-v3 on every x86-64 CPU); without args, on a CPU with AVX-512 the
+                    kernel probe of x86-64-v4 against x86-64-v3 (within a tolerance), then
+                    pytest, report-check and slurm-check
+  test --kernels x86-64-v4 [args]
+                    `cargo test --workspace [args]` built with gemm's AVX-512 kernels (in
+                    target/x86-64-v4): x86-64-v4 on a CPU with AVX-512
   pytest [args]     the Python package's tests: `pip install ./python[test]` into
                     target/python/venv, then `pytest python/tests [args]` there
   report-check [--screenshot FILE]
@@ -33,16 +36,21 @@ Commands of the workspace:
                     error at two steps set through the URL fragment, different drawings
   bench [args]      setup, then every criterion benchmark (`cargo bench --workspace [args]`),
                     then the Python peers (mujoco.rollout, PyTorch, pytorch_mppi); prints the CPU
-                    and the kernel level, then the side-by-side tables; with --no-avx512 both
-                    sides on the AVX2 level (PyTorch through ATEN_CPU_CAPABILITY=avx2)
+                    and the kernel level, then the side-by-side tables; both sides on the AVX2
+                    level (PyTorch through ATEN_CPU_CAPABILITY=avx2), with --kernels x86-64-v4
+                    both on AVX-512 where the CPU has it
+  bench-levels [--rounds N] [args]
+                    on a CPU with AVX-512: `cargo bench [args]` at x86-64-v3 and x86-64-v4
+                    in turn, N rounds (3), then each benchmark's median at both and v3 / v4
   slurm-check       a throwaway single-node Slurm cluster on this machine (Debian's slurm-wlm
                     and munge, installed if missing): the quick table and a small collection
                     through scripts/slurm/ in array tasks, a task cancelled and resubmitted,
                     each byte for byte the single-process run; daemons stopped at the end
   help              this text
 
-Commands of the `subdiff` binary (setup, then its release build; `cargo xtask <command>
---help` for the options):
+Commands of the `subdiff` binary (setup, then its release build, with gemm's AVX-512
+kernels in target/x86-64-v4 for `--kernels x86-64-v4`; `cargo xtask <command> --help` for
+the options):
   demo              run the Subgoal Diffuser on one test pair (the rope's; --task notebook) and plot it
   collect           collect the random-policy dataset of a task
   merge             merge dataset shards of one collection run
@@ -65,6 +73,8 @@ Environment:
   PYTHON              the interpreter whose pip fetches the wheel (default: python3)
   SUBDIFF_ASSETS      the assets folder (default: the workspace's assets/)
   SUBDIFF_RUNS        the folder of default outputs (default: the workspace's runs/)
+  SUBDIFF_KERNELS     the kernel level where --kernels is not given: x86-64-v3 (the default
+                      on every x86-64 CPU) or x86-64-v4 (AVX-512: faster, other last bits)
 ";
 
 /// The `subdiff` binary's commands (run through its release build).
@@ -107,37 +117,27 @@ fn run() -> Result<ExitStatus> {
         "setup" => mujoco::setup(&root).map(|()| ExitStatus::default()),
         "test" => {
             mujoco::setup(&root)?;
-            let (capped, rest) = levels::take_flag(&rest, levels::NO_AVX512);
-            if capped {
-                println!("test: matrix products on {}", levels::level(true));
-                return levels::cargo_capped(&root, &["test", "--workspace"], &rest);
-            }
-            println!("test: matrix products on {}", levels::level(false));
-            let status = cargo(&root, &["test", "--workspace"], &rest)?;
-            if !status.success() || !rest.is_empty() {
+            let build = Build::asked(&rest)?;
+            let rest = levels::without_flag(&rest);
+            println!("test: matrix products on {}", build.level());
+            let status = build.cargo(&root, &["test", "--workspace"], &rest)?;
+            if !status.success() || !rest.is_empty() || build != Build::Default {
                 return Ok(status);
             }
-            // Trained bits differ between levels: the crates whose tests train, sample or run
-            // networks in closed loop run on each level this CPU has.
+            // The opt-in level, where this CPU has it: its kernels run and agree with the
+            // default's within a tolerance (their last bits differ).
             if levels::cpu_has_avx512() {
                 println!(
-                    "test: again on {}, built without AVX-512: {}",
-                    levels::level(true),
-                    levels::NETWORK_CRATES.join(", ")
+                    "test: the kernel probe at {} against {}",
+                    Build::Avx512.level(),
+                    Build::Default.level()
                 );
-                let mut packages = vec!["test"];
-                for package in levels::NETWORK_CRATES {
-                    packages.extend(["--package", package]);
-                }
-                let status = levels::cargo_capped(&root, &packages, &[])?;
+                let status = levels::check_avx512(&root)?;
                 if !status.success() {
                     return Ok(status);
                 }
             } else {
-                println!(
-                    "test: this CPU has no AVX-512, so {} is its only level and the tests ran on it",
-                    levels::level(false)
-                );
+                println!("test: this CPU has no AVX-512: x86-64-v4 was not checked");
             }
             let status = python::test(&root, &[])?;
             if !status.success() {
@@ -148,14 +148,18 @@ fn run() -> Result<ExitStatus> {
                 return Ok(status);
             }
             // The Slurm scripts through a real single-node cluster (about 5 minutes here).
-            let status = build_subdiff(&root)?;
+            let status = build_subdiff(&root, Build::Default)?;
             if !status.success() {
                 return Ok(status);
             }
             slurm::check(&root).map(|()| ExitStatus::default())
         }
+        "bench-levels" => {
+            mujoco::setup(&root)?;
+            bench_levels::run(&root, &rest)
+        }
         "slurm-check" => {
-            let status = build_subdiff(&root)?;
+            let status = build_subdiff(&root, Build::Default)?;
             if !status.success() {
                 return Ok(status);
             }
@@ -172,51 +176,46 @@ fn run() -> Result<ExitStatus> {
         "bench" => {
             mujoco::setup(&root)?;
             let began = std::time::SystemTime::now();
-            let (capped, rest) = levels::take_flag(&rest, levels::NO_AVX512);
+            let build = Build::asked(&rest)?;
+            let rest = levels::without_flag(&rest);
             println!(
                 "bench: {}; matrix products on {}",
                 levels::cpu_model(),
-                levels::level(capped)
+                build.level()
             );
-            let (status, target) = if capped {
-                let status = levels::cargo_capped(&root, &["bench", "--workspace"], &rest)?;
-                (status, levels::capped_target(&root))
-            } else {
-                let status = cargo(&root, &["bench", "--workspace"], &rest)?;
-                (status, root.join("target"))
-            };
+            let status = build.cargo(&root, &["bench", "--workspace"], &rest)?;
             if !status.success() {
                 return Ok(status);
             }
-            peers(&root, &target.join("criterion"), began, capped)
+            peers(&root, &build.target(&root).join("criterion"), began, build)
         }
         command if SUBDIFF_COMMANDS.contains(&command) => {
-            let status = build_subdiff(&root)?;
+            let build = Build::asked(&rest)?;
+            let status = build_subdiff(&root, build)?;
             if !status.success() {
                 return Ok(status);
             }
-            subdiff(&root, command, &rest)
+            subdiff(&root, build, command, &rest)
         }
         other => bail!("unknown command `{other}`; `cargo xtask help` lists the commands"),
     }
 }
 
-/// Fetches MuJoCo if missing and builds the release `subdiff`: cargo's status.
-fn build_subdiff(root: &Path) -> Result<ExitStatus> {
+/// Fetches MuJoCo if missing and builds the release `subdiff` as `build`: cargo's status.
+fn build_subdiff(root: &Path, build: Build) -> Result<ExitStatus> {
     mujoco::setup(root)?;
-    cargo(
+    build.cargo(
         root,
         &["build", "--quiet", "--release", "--package", "subdiff-cli"],
         &[],
     )
 }
 
-/// Runs the release `subdiff` in the caller's folder (so that the paths they give resolve
-/// there), its default outputs in the workspace's runs/ unless SUBDIFF_RUNS says otherwise.
-fn subdiff(root: &Path, command: &str, args: &[String]) -> Result<ExitStatus> {
-    let target =
-        std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
-    let binary = target.join("release").join("subdiff");
+/// Runs the release `subdiff` of `build` in the caller's folder (so that the paths they give
+/// resolve there), its default outputs in the workspace's runs/ unless SUBDIFF_RUNS says
+/// otherwise. It checks the level it was asked for itself (`--kernels`, SUBDIFF_KERNELS).
+fn subdiff(root: &Path, build: Build, command: &str, args: &[String]) -> Result<ExitStatus> {
+    let binary = build.target(root).join("release").join("subdiff");
     let mut child = Command::new(&binary);
     child.arg(command).args(args);
     if std::env::var_os("SUBDIFF_RUNS").is_none() {
@@ -229,13 +228,13 @@ fn subdiff(root: &Path, command: &str, args: &[String]) -> Result<ExitStatus> {
 
 /// Runs the Python peers of the benchmarks (MuJoCo's rollout, PyTorch's train step,
 /// pytorch_mppi's MPPI command), each printing its side-by-side table against the criterion
-/// results in `criterion` written since `began` (older ones are refused as stale); `capped`:
-/// PyTorch capped at AVX2 too.
+/// results in `criterion` written since `began` (older ones are refused as stale); PyTorch
+/// capped at AVX2 unless `build` is the AVX-512 one, so that both sides run one level.
 fn peers(
     root: &Path,
     criterion: &Path,
     began: std::time::SystemTime,
-    capped: bool,
+    build: Build,
 ) -> Result<ExitStatus> {
     let since = began
         .duration_since(std::time::UNIX_EPOCH)
@@ -244,7 +243,7 @@ fn peers(
     let script = root.join("benches").join("peer").join("run.sh");
     for peer in ["rollout", "unet_train", "scene_encoders", "python_mppi"] {
         let mut command = Command::new("bash");
-        if capped {
+        if build == Build::Default {
             command.env("ATEN_CPU_CAPABILITY", "avx2");
         }
         let status = command

@@ -42,10 +42,13 @@ pub struct DemoArgs {
     /// The output folder (default: runs/demo).
     #[arg(long)]
     out: Option<PathBuf>,
+    #[command(flatten)]
+    kernels: crate::kernels::Kernels,
 }
 
 /// Runs the demo.
 pub fn run(args: &DemoArgs) -> Result<()> {
+    args.kernels.check()?;
     let task = task_by_name(&args.task)?;
     let task = task.as_ref();
     let out = args.out.clone().unwrap_or_else(|| runs("demo"));

@@ -54,6 +54,8 @@ pub struct EvalArgs {
     /// The output folder (default: runs/eval/<task>-<method>).
     #[arg(long)]
     out: Option<PathBuf>,
+    #[command(flatten)]
+    kernels: crate::kernels::Kernels,
 }
 
 /// A progress bar over `total` control steps, its message the episode and its distance.
@@ -71,6 +73,7 @@ pub fn steps_bar(total: u64) -> ProgressBar {
 /// `report.html` (plus each episode and its plot in `episodes/`, from which an interrupted run
 /// resumes).
 pub fn run(args: &EvalArgs) -> Result<()> {
+    args.kernels.check()?;
     anyhow::ensure!(!args.seeds.is_empty(), "--seeds needs at least one seed");
     let task = task_by_name(&args.task)?;
     let set = read_pairs(task.as_ref(), args.pairs.as_deref(), &args.only)?;

@@ -1,8 +1,8 @@
 //! `subdiff export`: a training run's inference export, what the planner needs and nothing
 //! else (EMA weights, normalisers, configs; no optimiser moments), with a `provenance.toml`
-//! naming the command, the training config and the commit that made it: in the export folder
-//! for the Subgoal Diffuser's two models, in `diffusion-policy/` or `decision-diffuser/` for a
-//! baseline.
+//! naming the command, the training config, the commit and the kernel level that made it: in
+//! the export folder for the Subgoal Diffuser's two models, in `diffusion-policy/` or
+//! `decision-diffuser/` for a baseline.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -44,6 +44,9 @@ struct Provenance {
     task: String,
     trained_with: String,
     commit: String,
+    /// The kernel level the models were trained at, as their checkpoints record it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    kernels: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     diffuser_step: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -101,10 +104,18 @@ pub fn run(args: &ExportArgs) -> Result<()> {
             || "unknown".into(),
             |o| String::from_utf8_lossy(&o.stdout).trim().to_string(),
         );
+    let mut levels = Vec::new();
+    for folder in folders {
+        if let Some(level) = subdiff_nn::checkpoint::trained_at(&args.out.join(folder))? {
+            levels.push(level.name());
+        }
+    }
+    levels.dedup();
     let provenance = Provenance {
         task: args.task.clone(),
         trained_with: args.trained_with.clone(),
         commit,
+        kernels: (!levels.is_empty()).then(|| levels.join(", ")),
         diffuser_step: step("diffuser")?,
         reachability_step: step("reachability")?,
         policy_step: step("diffusion-policy")?,

@@ -10,6 +10,7 @@ mod demo;
 mod episodes;
 mod eval;
 mod export;
+mod kernels;
 mod migrate;
 mod paths;
 mod sample;

@@ -64,6 +64,8 @@ pub struct SampleArgs {
     /// The output file (default: <run>/quality.json).
     #[arg(long)]
     out: Option<PathBuf>,
+    #[command(flatten)]
+    kernels: crate::kernels::Kernels,
 }
 
 #[derive(Serialize)]
@@ -80,6 +82,7 @@ struct Quality<'a> {
 
 /// Measures both rows, prints the table and writes it to the output file.
 pub fn run(args: &SampleArgs) -> Result<()> {
+    args.kernels.check()?;
     anyhow::ensure!(args.chains >= 1, "--chains must be at least 1");
     let task = task_by_name(&args.task)?;
     let run = args.run.clone().unwrap_or_else(|| default_run(task.name()));

@@ -48,9 +48,12 @@ pub struct TableArgs {
     /// Run nothing: rebuild table.md and the charts from the rows.
     #[arg(long)]
     report_only: bool,
-    /// With --report-only, the kernel level whose rows to show (default: this machine's): a
-    /// machine can rebuild the table of rows another level made.
-    #[arg(long, requires = "report_only")]
+    /// The kernel level of the rows (default: this build's on this CPU, x86-64-v3 on every
+    /// x86-64 CPU with AVX2 and FMA). With --report-only, the level whose rows to show: any
+    /// machine rebuilds the table of rows another level made. Else the level to run at,
+    /// checked before anything runs: x86-64-v4 (AVX-512) needs a build with the feature
+    /// `avx512` on a CPU with AVX-512 (`cargo xtask table --kernels x86-64-v4` makes one).
+    #[arg(long, env = "SUBDIFF_KERNELS", value_name = "LEVEL")]
     kernels: Option<KernelLevel>,
     /// A smoke test: the first pair of each set, seed 0, 3 control steps, into
     /// runs/table-quick.
@@ -121,6 +124,7 @@ pub fn run(args: &TableArgs) -> Result<()> {
         episodes: runs("table"),
     };
     if !args.report_only {
+        crate::kernels::check(args.kernels)?;
         let seeds = if quick { vec![0] } else { args.seeds.clone() };
         anyhow::ensure!(!seeds.is_empty(), "--seeds needs at least one seed");
         let units = table::units(&args.tasks, &args.sets, &args.methods, &seeds, args.shard);

@@ -15,7 +15,7 @@ use subdiff_dataset::Dataset;
 use subdiff_diffusion::DiffusionTrainer;
 use subdiff_experiment::training::{self, Scene, Trained};
 use subdiff_experiment::{provenance, runs, variant};
-use subdiff_nn::Trainer;
+use subdiff_nn::{KernelLevel, Trainer};
 use subdiff_planner::Method;
 use subdiff_reachability::{ReachabilityTrainer, evaluate, split};
 use subdiff_report::curve;
@@ -52,6 +52,8 @@ pub struct TrainArgs {
     /// <out>/diffusion-policy) or decision-diffuser (into <out>/decision-diffuser).
     #[arg(long, default_value = "subgoal-diffuser")]
     method: Method,
+    #[command(flatten)]
+    kernels: crate::kernels::Kernels,
 }
 
 /// Which scene encoders the diffuser has.
@@ -85,6 +87,7 @@ pub fn default_run(task: &str) -> PathBuf {
 
 /// Trains (or resumes), then evaluates.
 pub fn run(args: &TrainArgs) -> Result<()> {
+    let level = args.kernels.check()?;
     let config_path = args.config.clone().unwrap_or_else(training::default_config);
     let config = training::read_config(&config_path)?;
     let dataset_path = args
@@ -98,6 +101,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     // The trajectories the diffuser and the baselines train on: the reachability split's.
     let ids = || split(&dataset, config.reachability.holdout_every, false);
     let run = Run {
+        level,
         checkpoint_every: config.checkpoint_every,
         config_path: &config_path,
         dataset_path: &dataset_path,
@@ -134,6 +138,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         }
         _ => None,
     };
+    say!("matrix products on {}", run.level);
     say!(
         "reachability: {} parameters, {} bins, {} steps of {} pairs from {} ({} trajectories)",
         trainer.model().params().count(),
@@ -212,6 +217,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
 
 /// What every stage of one `train` shares: its checkpoint interval and its files, for messages.
 struct Run<'a> {
+    /// The kernel level it trains at.
+    level: KernelLevel,
     checkpoint_every: usize,
     config_path: &'a Path,
     dataset_path: &'a Path,
@@ -268,11 +275,12 @@ impl Run<'_> {
         let dir = out.join(M::KIND);
         let mut trainer: BaselineTrainer<M> = self.open(&dir, wanted, (dataset, ids))?;
         say!(
-            "{}, {} steps of {} samples from {}",
+            "{}, {} steps of {} samples from {}, matrix products on {}",
             trainer.model().describe(),
             wanted.steps,
             wanted.batch_size,
-            self.dataset_path.display()
+            self.dataset_path.display(),
+            self.level
         );
         self.train(
             M::KIND,

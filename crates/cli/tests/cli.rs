@@ -223,6 +223,11 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
     }
     let provenance = std::fs::read_to_string(format!("{export}/provenance.toml")).unwrap();
     assert!(provenance.contains("quick.toml") && provenance.contains("commit"));
+    let level = subdiff_nn::KernelLevel::detect().name();
+    assert!(
+        provenance.contains(&format!("kernels = \"{level}\"")),
+        "{provenance}"
+    );
 
     // The Subgoal Diffuser in closed loop with the exported (toy) models, two seeds per pair:
     // a chain at steps 0 and 10, each episode kept with its picture.
@@ -331,6 +336,51 @@ fn collect_merge_train_and_resume_on_a_toy_dataset() {
         steps[0]["generation"]["chain"].as_array().unwrap().len(),
         19
     );
+}
+
+#[test]
+fn a_kernel_level_this_build_does_not_run_is_refused_before_any_work() {
+    use subdiff_nn::KernelLevel;
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out").display().to_string();
+    let here = KernelLevel::detect();
+    let other = match here {
+        KernelLevel::X86V4 => KernelLevel::X86V3,
+        _ => KernelLevel::X86V4,
+    }
+    .name();
+    let commands: [&[&str]; 5] = [
+        &["train", "--task", "rope", "--out", &out],
+        &["eval", "--task", "rope", "--steps", "1", "--out", &out],
+        &["sample", "--task", "rope", "--out", &out],
+        &["demo", "--steps", "1", "--out", &out],
+        &["table", "--quick", "--out", &out],
+    ];
+    for command in commands {
+        let by_flag = [command, &["--kernels", other]].concat();
+        let level = Path::new(other);
+        for run in [
+            subdiff(&by_flag, dir.path()),
+            subdiff_with_env(command, dir.path(), &[("SUBDIFF_KERNELS", level)]),
+        ] {
+            let message = text(&run);
+            assert!(!run.status.success(), "{command:?}: {message}");
+            assert!(
+                message.contains(&format!("--kernels {other}")) && message.lines().count() == 1,
+                "{command:?}: {message}"
+            );
+            if other == "x86-64-v4" && !KernelLevel::avx512_built() {
+                assert!(message.contains("`avx512`"), "{message}");
+            }
+        }
+        assert!(!Path::new(&out).exists(), "{command:?} wrote {out}");
+    }
+    // A report runs no kernel: it shows any level's rows.
+    let run = subdiff(
+        &["table", "--report-only", "--kernels", other, "--out", &out],
+        dir.path(),
+    );
+    assert!(run.status.success(), "{}", text(&run));
 }
 
 #[test]

@@ -1,6 +1,12 @@
 //! Checkpoints: a folder with `tensors.safetensors` (weights, optimiser moments, normaliser:
 //! f32, by name) and `checkpoint.toml` (format version, model kind, training step, the model's
-//! own config as a `[config]` table and, when known, its [`Origin`] as an `[origin]` table).
+//! own config as a `[config]` table, the [`KernelLevel`] it was trained at as `kernels` and,
+//! when known, its [`Origin`] as an `[origin]` table).
+//!
+//! A model trained at one level loads and runs at any other: the file is the same, only the
+//! last bits of what it computes differ. A *run* resumes only at the level it was trained at
+//! ([`Trainer::open`](crate::Trainer::open)), since elsewhere it would not continue to the bits
+//! of a run never stopped.
 //!
 //! A save replaces the folder's checkpoint whole or not at all, whenever it is stopped: the
 //! tensors go to `tensors.next.safetensors` (which records their step), then `checkpoint.toml`
@@ -15,6 +21,7 @@ use candle_core::{DType, Device, Tensor};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use sha2::{Digest, Sha256};
 
+use crate::KernelLevel;
 use crate::error::{NnError, Result};
 
 /// The tensors' file, and the one a save writes before it commits.
@@ -81,6 +88,8 @@ pub struct Checkpoint {
     pub config: toml::Table,
     /// What the model was trained for, if recorded.
     pub origin: Option<Origin>,
+    /// The kernel level it was trained at (none in checkpoints saved before it was recorded).
+    pub kernels: Option<KernelLevel>,
     /// The tensors by name.
     pub tensors: BTreeMap<String, Tensor>,
 }
@@ -122,7 +131,8 @@ fn write(path: &Path, bytes: &[u8]) -> Result<()> {
     subdiff_files::write(path, bytes).map_err(io(path))
 }
 
-/// Saves `tensors`, `config` and `origin` of a model of `kind` at `step` into the folder `dir`.
+/// Saves `tensors`, `config` and `origin` of a model of `kind` at `step` into the folder `dir`,
+/// as trained at this process's [`KernelLevel`].
 pub fn save(
     dir: &Path,
     kind: &str,
@@ -131,6 +141,24 @@ pub fn save(
     origin: Option<&Origin>,
     tensors: &[(String, Tensor)],
 ) -> Result<()> {
+    let saved = Checkpoint {
+        step,
+        config,
+        origin: origin.cloned(),
+        kernels: Some(KernelLevel::detect()),
+        tensors: BTreeMap::new(),
+    };
+    write_checkpoint(dir, kind, &saved, tensors)
+}
+
+/// Writes the header of `saved` (all but its tensors) and `tensors` into the folder `dir`.
+fn write_checkpoint(
+    dir: &Path,
+    kind: &str,
+    saved: &Checkpoint,
+    tensors: &[(String, Tensor)],
+) -> Result<()> {
+    let step = saved.step;
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let data = tensors
         .iter()
@@ -161,8 +189,11 @@ pub fn save(
     header.insert("format_version".into(), CHECKPOINT_VERSION.into());
     header.insert("kind".into(), kind.into());
     header.insert("step".into(), (step as i64).into());
-    header.insert("config".into(), toml::Value::Table(config));
-    if let Some(origin) = origin {
+    if let Some(level) = saved.kernels {
+        header.insert("kernels".into(), level.name().into());
+    }
+    header.insert("config".into(), toml::Value::Table(saved.config.clone()));
+    if let Some(origin) = &saved.origin {
         header.insert("origin".into(), origin_table(origin));
     }
     write_header(dir, &header)?;
@@ -247,6 +278,25 @@ fn read_header(dir: &Path) -> Result<(PathBuf, toml::Table)> {
     Ok((toml_path, header))
 }
 
+fn parse_kernels(path: &Path, header: &toml::Table) -> Result<Option<KernelLevel>> {
+    header
+        .get("kernels")
+        .map(|value| {
+            value
+                .as_str()
+                .ok_or_else(|| "not a string".to_string())
+                .and_then(str::parse)
+                .map_err(|err| problem(path, format!("kernels: {err}")))
+        })
+        .transpose()
+}
+
+/// The kernel level the checkpoint in `dir` was trained at, if it records one.
+pub fn trained_at(dir: &Path) -> Result<Option<KernelLevel>> {
+    let (toml_path, header) = read_header(dir)?;
+    parse_kernels(&toml_path, &header)
+}
+
 fn parse_origin(path: &Path, header: &toml::Table) -> Result<Option<Origin>> {
     header
         .get("origin")
@@ -311,6 +361,7 @@ pub fn load(dir: &Path, kind: &str, device: &Device) -> Result<Checkpoint> {
     }
     let step = header_step(&toml_path, &header)?;
     let origin = parse_origin(&toml_path, &header)?;
+    let kernels = parse_kernels(&toml_path, &header)?;
     let Some(toml::Value::Table(config)) = header.remove("config") else {
         return Err(problem(&toml_path, "no `[config]` table".into()));
     };
@@ -342,28 +393,21 @@ pub fn load(dir: &Path, kind: &str, device: &Device) -> Result<Checkpoint> {
         step,
         config,
         origin,
+        kernels,
         tensors,
     })
 }
 
 /// Copies the checkpoint of `kind` in `from` to `to` with only the tensors whose names `keep`
-/// accepts (an inference export: weights without optimiser moments), the same step, config
-/// and origin.
+/// accepts (an inference export: weights without optimiser moments), the same step, config,
+/// origin and kernel level.
 pub fn export(from: &Path, to: &Path, kind: &str, keep: impl Fn(&str) -> bool) -> Result<()> {
-    let saved = load(from, kind, &Device::Cpu)?;
-    let kept: Vec<(String, Tensor)> = saved
-        .tensors
+    let mut saved = load(from, kind, &Device::Cpu)?;
+    let kept: Vec<(String, Tensor)> = std::mem::take(&mut saved.tensors)
         .into_iter()
         .filter(|(name, _)| keep(name))
         .collect();
-    save(
-        to,
-        kind,
-        saved.step,
-        saved.config,
-        saved.origin.as_ref(),
-        &kept,
-    )
+    write_checkpoint(to, kind, &saved, &kept)
 }
 
 fn problem(path: &Path, problem: String) -> NnError {

@@ -15,7 +15,9 @@
 //!   convolution, linear, GroupNorm, Mish), for networks run as one op outside the graph;
 //! - [`conv1d`]: a 1-D convolution with correct kernel gradients for batches (candle 0.11's
 //!   CPU `conv1d` gets them wrong when the batch has more than one chain);
-//! - [`KernelLevel`]: the SIMD level the matrix products run on, which decides the last bits;
+//! - [`KernelLevel`]: the SIMD level the matrix products run on, which decides the last bits:
+//!   `x86-64-v3` on every x86-64 CPU by default, `x86-64-v4` (gemm's AVX-512 kernels) with the
+//!   feature `avx512`;
 //! - [`linear`]: a linear layer as one op, its bias gradient summed without candle's strided
 //!   reduction;
 //! - [`group_max`]: the maximum over each group's members, for set encoders;

@@ -1,22 +1,27 @@
 //! The SIMD level of the matrix-product kernels: what decides a network's last bits.
 //!
 //! Every matrix product here and in candle's CPU backend goes through the `gemm` crate, which
-//! picks its kernels once, at run time, from the CPU: AVX-512 (`x86-64-v4`) where the CPU has
-//! it and this build carries those kernels, else AVX2 with FMA (`x86-64-v3`), else portable
-//! scalar code. Each level sums in its own order, so the same seed gives the same bits at any
-//! thread count and on any CPU **of one level** (the k blocks that `gemm` would size from the
-//! cache are fixed by [`cpu::matmul`](crate::cpu::matmul)), and different last bits on another
-//! (docs/reliability.md, "What reproduces").
+//! picks its kernels once, at run time, among those the build carries: AVX-512 (`x86-64-v4`)
+//! where the CPU has it and the build carries those kernels, else AVX2 with FMA (`x86-64-v3`),
+//! else portable scalar code. Each level sums in its own order, so the same seed gives the same
+//! bits at any thread count and on any CPU **of one level** (the k blocks that `gemm` would
+//! size from the cache are fixed by [`cpu::matmul`](crate::cpu::matmul)), and different last
+//! bits on another (docs/reliability.md, "What reproduces").
 //!
-//! The AVX-512 kernels are left out of a build compiled with `--cfg subdiff_no_avx512` in its
-//! rustflags (`cargo xtask test --no-avx512` does so in its own target folder): that build runs
-//! the AVX2 kernels on any CPU that has them, which is how a machine with AVX-512 runs the
-//! level that machines without it run.
+//! **`x86-64-v3` is the level of every x86-64 CPU with AVX2 and FMA**, AVX-512 CPUs included:
+//! a default build leaves `gemm`'s AVX-512 kernels out, so that a row made on one x86-64 machine
+//! reruns to the same bits on any other. The AVX-512 kernels are an opt-in for speed, the
+//! feature `avx512` of this crate (`subdiff-nn = { features = ["avx512"] }` in a user's
+//! manifest; `--kernels x86-64-v4` or `SUBDIFF_KERNELS=x86-64-v4` for `cargo xtask`'s commands):
+//! a build with it runs `x86-64-v4` on CPUs with AVX-512 and `x86-64-v3` on the others. CPUs
+//! without FMA run `scalar`, ARM CPUs `neon`: levels of their own.
 //!
 //! ```
 //! let level = subdiff_nn::KernelLevel::detect();
 //! println!("matrix products on {level}");
 //! assert_eq!(level.name().parse::<subdiff_nn::KernelLevel>(), Ok(level));
+//! #[cfg(all(target_arch = "x86_64", not(feature = "avx512")))]
+//! assert_ne!(level, subdiff_nn::KernelLevel::X86V4);
 //! ```
 
 use std::fmt;
@@ -65,9 +70,35 @@ impl KernelLevel {
         Self::Scalar
     }
 
-    /// Whether this build carries `gemm`'s AVX-512 kernels (not under `--cfg subdiff_no_avx512`).
+    /// Whether this build carries `gemm`'s AVX-512 kernels (the feature `avx512`).
     pub fn avx512_built() -> bool {
-        cfg!(all(target_arch = "x86_64", not(subdiff_no_avx512)))
+        cfg!(all(target_arch = "x86_64", feature = "avx512"))
+    }
+
+    /// Whether this process's matrix products run on this level; if not, why not and what
+    /// would run it.
+    pub fn check_runs_here(self) -> Result<(), String> {
+        let here = Self::detect();
+        if self == here {
+            return Ok(());
+        }
+        Err(match (self, here) {
+            (Self::X86V4, _) if !Self::avx512_built() => format!(
+                "{} needs gemm's AVX-512 kernels, which this build leaves out (they come with \
+                 the feature `avx512` of subdiff-nn); it runs {here}",
+                self.name()
+            ),
+            (Self::X86V4, _) => format!(
+                "{} needs a CPU with AVX-512; this one runs {here}",
+                self.name()
+            ),
+            (Self::X86V3, Self::X86V4) => format!(
+                "this build carries gemm's AVX-512 kernels (the feature `avx512`) and so runs \
+                 {here} on this CPU; {} is a default build's",
+                self.name()
+            ),
+            _ => format!("this build runs {here} on this CPU, not {}", self.name()),
+        })
     }
 
     /// Its name, as results record it: `x86-64-v4`, `x86-64-v3`, `neon` or `scalar`.
@@ -132,5 +163,18 @@ mod tests {
         }
         #[cfg(target_arch = "x86_64")]
         assert_ne!(level, KernelLevel::Neon);
+    }
+
+    #[test]
+    fn only_the_detected_level_runs_here_and_the_others_say_why() {
+        let here = KernelLevel::detect();
+        assert_eq!(here.check_runs_here(), Ok(()));
+        for level in KernelLevel::ALL.into_iter().filter(|l| *l != here) {
+            let why = level.check_runs_here().unwrap_err();
+            assert!(why.contains(here.name()), "{level}: {why}");
+            if level == KernelLevel::X86V4 && !KernelLevel::avx512_built() {
+                assert!(why.contains("`avx512`"), "{why}");
+            }
+        }
     }
 }

@@ -8,6 +8,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::NnError;
+use crate::{KernelLevel, checkpoint};
 
 /// The stream training step `step` (counted from 1) of a run of `seed` draws its batch from:
 /// (seed, step), so that a resumed run continues bit for bit.
@@ -59,7 +60,8 @@ pub trait Trainer: Sized {
     fn save(&self, dir: &Path) -> Result<(), Self::Error>;
 
     /// The run in `dir` resumed if the folder holds one (its config must be `config`, the
-    /// budget aside), else a fresh run of `config`; and whether it resumed.
+    /// budget aside, and its kernel level this process's), else a fresh run of `config`; and
+    /// whether it resumed.
     fn open(
         dir: &Path,
         config: &Self::Config,
@@ -68,6 +70,20 @@ pub trait Trainer: Sized {
     ) -> Result<(Self, bool), Self::Error> {
         if !dir.join("checkpoint.toml").exists() {
             return Ok((Self::start(config, data, device)?, false));
+        }
+        let here = KernelLevel::detect();
+        if let Some(level) = checkpoint::trained_at(dir)?.filter(|level| *level != here) {
+            return Err(NnError::Checkpoint {
+                path: PathBuf::from(dir),
+                problem: format!(
+                    "holds a run trained at {} and this build runs {} here: resumed, it \
+                     would not continue to the bits of a run never stopped; resume it on a \
+                     build and CPU of its level, or train into another folder",
+                    level.name(),
+                    here.name()
+                ),
+            }
+            .into());
         }
         let run = Self::resume(dir, data, device)?;
         let saved = Self::with_budget(run.config(), Self::budget(config));

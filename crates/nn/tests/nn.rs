@@ -647,3 +647,124 @@ fn fused_group_norm_and_mish_keep_their_bits_on_any_thread_count() {
     };
     assert_eq!(run(1), run(3));
 }
+
+/// A trainer that counts its steps: what `Trainer::open` needs and nothing more.
+struct Counter {
+    budget: u64,
+    steps: u64,
+}
+
+impl subdiff_nn::Trainer for Counter {
+    type Data = ();
+    type Config = u64;
+    type Error = subdiff_nn::NnError;
+
+    fn start(budget: &u64, (): (), _: &Device) -> subdiff_nn::Result<Self> {
+        Ok(Self {
+            budget: *budget,
+            steps: 0,
+        })
+    }
+
+    fn resume(dir: &std::path::Path, (): (), device: &Device) -> subdiff_nn::Result<Self> {
+        let saved = checkpoint::load(dir, "counter", device)?;
+        Ok(Self {
+            budget: saved.step,
+            steps: saved.step,
+        })
+    }
+
+    fn config(&self) -> &u64 {
+        &self.budget
+    }
+
+    fn budget(budget: &u64) -> u64 {
+        *budget
+    }
+
+    fn with_budget(_: &u64, steps: u64) -> u64 {
+        steps
+    }
+
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    fn step(&mut self) -> subdiff_nn::Result<f32> {
+        self.steps += 1;
+        Ok(0.0)
+    }
+
+    fn save(&self, dir: &std::path::Path) -> subdiff_nn::Result<()> {
+        let t = Tensor::new(&[self.steps as f32], &Device::Cpu)?;
+        checkpoint::save(
+            dir,
+            "counter",
+            self.steps,
+            toml::Table::new(),
+            None,
+            &[("n".into(), t)],
+        )
+    }
+}
+
+#[test]
+fn checkpoints_record_their_kernel_level_and_a_run_resumes_only_at_it() {
+    use subdiff_nn::{KernelLevel, Trainer};
+    let device = Device::Cpu;
+    let (dir, export) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let here = KernelLevel::detect();
+    let mut run = Counter::open(dir.path(), &3, (), &device).unwrap().0;
+    run.step().unwrap();
+    run.save(dir.path()).unwrap();
+    let header_path = dir.path().join("checkpoint.toml");
+    let header = std::fs::read_to_string(&header_path).unwrap();
+    assert!(
+        header.contains(&format!("kernels = \"{}\"", here.name())),
+        "{header}"
+    );
+    assert_eq!(checkpoint::trained_at(dir.path()).unwrap(), Some(here));
+    let (resumed, was) = Counter::open(dir.path(), &3, (), &device).unwrap();
+    assert!(was && resumed.steps() == 1);
+
+    // A run of another level is refused, named; a model of another level still loads, and an
+    // export keeps the level it was trained at, not the exporter's.
+    let other = KernelLevel::ALL.into_iter().find(|l| *l != here).unwrap();
+    let moved = header.replace(here.name(), other.name());
+    std::fs::write(&header_path, &moved).unwrap();
+    let err = Counter::open(dir.path(), &3, (), &device)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains(other.name()) && err.contains(here.name()) && err.contains("another folder"),
+        "{err}"
+    );
+    assert!(err.contains(&dir.path().display().to_string()), "{err}");
+    assert_eq!(
+        checkpoint::load(dir.path(), "counter", &device)
+            .unwrap()
+            .kernels,
+        Some(other)
+    );
+    checkpoint::export(dir.path(), export.path(), "counter", |_| true).unwrap();
+    assert_eq!(checkpoint::trained_at(export.path()).unwrap(), Some(other));
+
+    // A checkpoint from before levels were recorded resumes anywhere; a bad level is named.
+    let before: String = header
+        .lines()
+        .filter(|l| !l.starts_with("kernels"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(&header_path, &before).unwrap();
+    assert_eq!(checkpoint::trained_at(dir.path()).unwrap(), None);
+    assert!(Counter::open(dir.path(), &3, (), &device).unwrap().1);
+    std::fs::write(&header_path, header.replace(here.name(), "avx9000")).unwrap();
+    let err = checkpoint::load(dir.path(), "counter", &device)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("checkpoint.toml") && err.contains("kernels") && err.contains("avx9000"),
+        "{err}"
+    );
+}

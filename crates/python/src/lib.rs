@@ -27,10 +27,19 @@ fn mujoco_version() -> &'static str {
     subdiff_dynamics::mujoco_version()
 }
 
+/// The kernel level of the networks' matrix products in this build on this CPU
+/// (`subdiff_nn::KernelLevel`): `x86-64-v3` on every x86-64 CPU with AVX2 and FMA unless the
+/// package was built with `SUBDIFF_KERNELS=x86-64-v4`, whose kernels run on CPUs with AVX-512.
+#[pyfunction]
+fn kernels() -> &'static str {
+    subdiff_nn::KernelLevel::detect().name()
+}
+
 #[pymodule]
 #[pyo3(name = "_native")]
 fn subdiff_native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(mujoco_version, module)?)?;
+    module.add_function(wrap_pyfunction!(kernels, module)?)?;
     module.add_class::<pool::PyRolloutPool>()?;
     module.add_class::<mppi::PyMppi>()?;
     module.add_class::<task::PyTask>()?;

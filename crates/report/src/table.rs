@@ -27,6 +27,11 @@ pub fn write(setting: &Setting, level: KernelLevel) -> Result<PathBuf> {
          the kernel level that made it, but x86-64-v3 and v4 share the rows of the methods that \
          run no network (docs/reliability.md, \"What reproduces\").\n"
     );
+    if level == KernelLevel::X86V4 {
+        text += "\nx86-64-v4 is the opt-in level (gemm's AVX-512 kernels): a default build runs \
+                 x86-64-v3 on every x86-64 CPU, so it reruns none of the network rows shown; \
+                 `cargo xtask table --kernels x86-64-v4` on a CPU with AVX-512 does.\n";
+    }
     if summary.sets.is_empty() {
         text += "\nNo rows yet.\n";
     }
